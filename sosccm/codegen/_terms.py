@@ -111,12 +111,16 @@ def monomial_table(columns: Iterable[Terms], nvars: int) -> MonomialTable:
     Returns
     -------
     MonomialTable
-        The support of `columns` plus the constant monomial and whatever
-        intermediate monomials the parent chains need.
+        The support of `columns` plus the constant monomial, the degree-1
+        monomial of every variable that occurs (each product reads its
+        variable from that row in planned evaluation, see ``_plan.py``) and
+        whatever intermediate monomials the parent chains need.
     """
     support: set[Exponent] = {(0,) * nvars}
     for terms in columns:
         support.update(terms)
+    occurring = {k for e in support for k in range(nvars) if e[k]}
+    support.update(tuple(int(i == k) for i in range(nvars)) for k in occurring)
     degree = max(sum(e) for e in support)
     # Walk down the degrees so that added parents get their own parents.
     for d in range(degree, 0, -1):

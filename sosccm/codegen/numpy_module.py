@@ -24,6 +24,7 @@ from sosccm._files import atomic_write_text
 from sosccm.codegen._docstring import module_docstring, unverified_banner
 from sosccm.codegen._emit import assignment, float_literal, packed_assignment
 from sosccm.codegen._inverse import UNROLL_MAX, emit_inverse_1
+from sosccm.codegen._plan import PLAN_HELPER, PlanEntry, emit_plans
 from sosccm.codegen._terms import (
     MonomialTable,
     Terms,
@@ -135,6 +136,7 @@ def _emit_group(group: _Group) -> list[str]:
     lines += packed_assignment(f"_{up}_ROWS", [str(r) for r in rows])
     lines += packed_assignment(f"_{up}_COLS", [str(c) for c in cols])
     lines += packed_assignment(f"_{up}_VALUES", [float_literal(v) for v in values])
+    lines += packed_assignment(f"_{up}_RUNS", [_tuple(run) for run in monomial_runs(table)])
     lines += [
         f"_{up}_COEF = _dense({_tuple((table.size, len(group.columns)))}, "
         f"_{up}_ROWS, _{up}_COLS, _{up}_VALUES)",
@@ -325,7 +327,13 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
     nn = n * n
     metric = groups["metric"]
     lines: list[str] = []
-    lines += _function(
+    planned: list[PlanEntry] = []
+
+    def add(name: str, doc: str, group: _Group, coef: str, single: str, batch: str) -> None:
+        lines.extend(_function(name, doc, group, coef, single, batch))
+        planned.append((name, group.name, coef, batch))
+
+    add(
         "W",
         f"Dual metric W(x), shape ({n}, {n}) or (N, {n}, {n}).",
         metric,
@@ -333,7 +341,7 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
         f"r.reshape({n}, {n})",
         f"r.reshape(-1, {n}, {n})",
     )
-    lines += _function(
+    add(
         "dW_dx",
         f"dW_dx(x)[..., k, i, j] = d W_ij / d x_k, shape ({n}, {n}, {n}) or (N, {n}, {n}, {n}).",
         metric,
@@ -341,7 +349,7 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
         f"r.reshape({n}, {n}, {n})",
         f"r.reshape(-1, {n}, {n}, {n})",
     )
-    lines += _function(
+    add(
         "W_and_dW_dx",
         "(W(x), dW_dx(x)) from one shared monomial evaluation.",
         metric,
@@ -351,7 +359,7 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
     )
     lines += [] + _emit_inverse_functions(n)
     if "rho" in groups:
-        lines += _function(
+        add(
             "rho",
             "Multiplier rho(x) of the path-integral controller: a float, or shape (N,).",
             groups["rho"],
@@ -360,7 +368,7 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
             "r",
         )
     if "wrhob" in groups:
-        lines += _function(
+        add(
             "W_rho_B",
             "(W(x), rho(x), B(x)) from one shared monomial evaluation.",
             groups["wrhob"],
@@ -368,10 +376,8 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
             f"r[:{nn}].reshape({n}, {n}), r[{nn}], r[{nn + 1}:].reshape({n}, {m})",
             f"r[:, :{nn}].reshape(-1, {n}, {n}), r[:, {nn}], r[:, {nn + 1}:].reshape(-1, {n}, {m})",
         )
-    lines += _function(
-        "f", f"Drift f(x), shape ({n},) or (N, {n}).", groups["drift"], "_F_COEF", "r", "r"
-    )
-    lines += _function(
+    add("f", f"Drift f(x), shape ({n},) or (N, {n}).", groups["drift"], "_F_COEF", "r", "r")
+    add(
         "A",
         f"Jacobian A(x)[i, j] = d f_i / d x_j, shape ({n}, {n}) or (N, {n}, {n}).",
         groups["drift"],
@@ -379,7 +385,7 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
         f"r.reshape({n}, {n})",
         f"r.reshape(-1, {n}, {n})",
     )
-    lines += _function(
+    add(
         "B",
         f"Input matrix B(x), shape ({n}, {m}) or (N, {n}, {m}).",
         groups["input"],
@@ -389,7 +395,7 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
     )
     if "dist" in groups:
         p = len(groups["dist"].columns) // n
-        lines += _function(
+        add(
             "Bw",
             f"Disturbance input matrix Bw(x), shape ({n}, {p}) or (N, {n}, {p}).",
             groups["dist"],
@@ -397,8 +403,8 @@ def _emit_functions(cert: Certificate, groups: dict[str, _Group]) -> list[str]:
             f"r.reshape({n}, {p})",
             f"r.reshape(-1, {n}, {p})",
         )
-    lines += _emit_in_domain(cert, groups.get("domain"))
-    return lines
+    lines += emit_plans(planned)
+    return lines + _emit_in_domain(cert, groups.get("domain"))
 
 
 def _emit_inverse_functions(n: int) -> list[str]:
@@ -637,7 +643,7 @@ def generate_metric_module(
         "ALPHA1", "ALPHA2", "CERTIFICATE_SHA256", "DOMAIN", "EPS", "FORM", "INPUT_GAIN", "INPUT_NAMES",
         "LAMBDA", "NINPUTS", "NSTATES", "RATE_CONVENTION", "SOSCCM_VERSION", "STATE_NAMES",
         "VERIFIED", "A", "B", "Bw", "M", "W", "W_and_dW_dx", "W_rho_B", "dM_dx", "dW_dx",
-        "f", "in_domain", "rho",
+        "f", "in_domain", "plan", "rho",
     ]  # fmt: skip
     lines += assignment("__all__", public)
     constants = [
@@ -661,6 +667,7 @@ def generate_metric_module(
         lines += assignment(key, value)
     lines += ["", f"_SHAPE = ({n},)", f"_EQUALITY_TOLERANCE = {EQUALITY_TOLERANCE!r}", ""]
     lines += _HELPERS.split("\n")
+    lines += PLAN_HELPER.split("\n")
     lines += ["", ""]
     for group in groups.values():
         lines += _emit_group(group)

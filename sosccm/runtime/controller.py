@@ -240,9 +240,10 @@ class CCMController:
         self._line_sums[0] = self._line_w
         self._weights_half = 0.5 * self._weights
         # W, rho and B at the line nodes from one call, when the module has
-        # the fused function (optional in docs/metric_module.md).
+        # the fused function, planned for the node count when it can be
+        # (both optional in docs/metric_module.md).
         fused = getattr(metric, "W_rho_B", None) if mode != "min_norm" else None
-        self._fused = fused if callable(fused) else None
+        self._fused = _planned(metric, "W_rho_B", self.line_nodes) if callable(fused) else None
         self._warned_domain = False
         self._pending: dict[str, Any] | None = None
         self._diagnostics: ControlDiagnostics | None = None
@@ -285,8 +286,12 @@ class CCMController:
         """
         start = time.perf_counter()
         x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
-        # Whether the segment is in the domain; needed only for the line.
-        straight_inside = self._straight_inside(x, x_ref) if self.mode == "line" else None
+        straight_inside = None  # whether the segment is in the domain, once known
+        if self.mode == "line":
+            straight_inside = self._straight_inside(x, x_ref)
+            u = self._line_control(x, x_ref, u_ref, straight_inside, start)
+            if u is not None:
+                return u
 
         path, reason, result, nodes = "line", None, None, None
         if self.mode != "line":
@@ -352,6 +357,62 @@ class CCMController:
 
     # -- pieces --------------------------------------------------------------
 
+    def _line_control(self, x, x_ref, u_ref, inside, start) -> np.ndarray | None:
+        """The line mode's common case, in as few numpy calls as possible.
+
+        The same arithmetic as :meth:`_line` and :meth:`_path_integral`,
+        specialised to a module with the fused ``W_rho_B``, a constant ``B``
+        and a domain whose segment test is cheap. Returns None, without side
+        effects, when the step needs the general path of :meth:`control`
+        (another case, or a failure on the line).
+        """
+        if inside is None or self._fused is None or not self.constant_B:
+            return None
+        ends = self._ends
+        ends[0] = x_ref
+        ends[1] = x
+        points_dx = self._line_basis.dot(ends)
+        dx = points_dx[-1]
+        W, rho, _ = self._fused(points_dx[:-1])
+        if inside and self._pd_certified:
+            v = solve_trusted(W, dx)
+        else:
+            v, ok = spd_solve(W, dx)
+            if not ok:
+                return None
+        sums = self._line_sums
+        np.multiply(self._line_w_half, rho, out=sums[1])
+        g = sums.dot(v)  # rows: sum w_i v_i and sum w_i rho_i v_i / 2
+        energy = float(g[0].dot(dx))
+        # A finite energy needs every entry of g[0] finite, hence (positive
+        # weights) every v_i.
+        if not math.isfinite(energy):
+            return None
+        correction = g[1].dot(self._B0)
+        if self._gain is not None:
+            correction = self._gain.dot(correction)
+        u = u_ref - correction
+        if not all_finite(u):
+            return None
+        if not inside:
+            self._warn_outside()
+        self._pending = {
+            "x": x,
+            "x_ref": x_ref,
+            "u_ref": u_ref,
+            "u": u,
+            "path": "line",
+            "v": v,
+            "energy": energy,
+            "iterations": 0,
+            "converged": True,
+            "in_domain": inside,
+            "reason": None,
+            "solve_time": time.perf_counter() - start,
+        }
+        self._diagnostics = None
+        return u
+
     def _arguments(self, x, x_ref, u_ref) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validated float copies (or views) of the arguments of :meth:`control`."""
         # The common case costs three conversions and one Python sum (a
@@ -364,7 +425,7 @@ class CCMController:
             if (
                 x.shape == x_ref.shape == self._state_shape
                 and u_ref.shape == self._input_shape
-                and math.isfinite(sum(x.tolist()) + sum(x_ref.tolist()) + sum(u_ref.tolist()))
+                and math.isfinite(sum(x.tolist() + x_ref.tolist() + u_ref.tolist()))
             ):
                 return x, x_ref, u_ref
         except (TypeError, ValueError):
@@ -502,16 +563,22 @@ class CCMController:
             if straight and kind == "ellipsoid":
                 points = np.stack([x_ref, x])  # convex too
             inside = bool(np.all(self.metric.in_domain(points)))
-        if not inside and not self._warned_domain:
-            self._warned_domain = True
-            warnings.warn(
-                f"the path from x_ref to x leaves the certified domain (kind {kind!r}); "
-                "the CCM guarantees do not hold there. Further occurrences are only "
-                "flagged in last_diagnostics.in_domain.",
-                OutsideDomainWarning,
-                stacklevel=3,
-            )
+        if not inside:
+            self._warn_outside()
         return inside
+
+    def _warn_outside(self) -> None:
+        """Warn, the first time only, that the path left the certified domain."""
+        if self._warned_domain:
+            return
+        self._warned_domain = True
+        warnings.warn(
+            f"the path from x_ref to x leaves the certified domain (kind {self._domain[0]!r}); "
+            "the CCM guarantees do not hold there. Further occurrences are only "
+            "flagged in last_diagnostics.in_domain.",
+            OutsideDomainWarning,
+            stacklevel=4,
+        )
 
     def _build_diagnostics(self, p: dict[str, Any]) -> ControlDiagnostics:
         energy = p["energy"]
@@ -534,6 +601,17 @@ class CCMController:
             fallback_reason=p["reason"],
             correction=p["u"] - p["u_ref"],
         )
+
+
+def _planned(metric: Any, name: str, count: int):
+    """``metric.plan(name, count)``, or ``metric.<name>`` when the module has no plan."""
+    planner = getattr(metric, "plan", None)
+    if callable(planner):
+        try:
+            return planner(name, count)
+        except ValueError:
+            pass
+    return getattr(metric, name)
 
 
 def _pd_certified(metric: Any) -> bool:

@@ -207,6 +207,60 @@ def test_batched_monomials_match_the_generic_loop(modules):
             np.testing.assert_array_equal(got, mod._monomials(xt, table), err_msg=f"{key} {name}")
 
 
+_PLANNABLE = ("W", "dW_dx", "W_and_dW_dx", "rho", "W_rho_B", "f", "A", "B", "Bw")
+
+
+def _as_tuple(value):
+    return value if isinstance(value, tuple) else (value,)
+
+
+@pytest.mark.parametrize("count", [1, 7])
+def test_plan_equals_the_batch_function(modules, count):
+    # Same products in the same order: equal bit for bit, for every module
+    # and every batch function it has.
+    for key, (doc, mod, _) in modules.items():
+        names = [name for name in _PLANNABLE if getattr(mod, name) is not None]
+        assert names and set(names) == set(mod._PLANS), key
+        for name in names:
+            evaluate = mod.plan(name, count)
+            for seed in (0, 1):  # twice: the second call reuses the workspace
+                x = _points(doc, count, seed=seed)
+                for got, ref in zip(
+                    _as_tuple(evaluate(x)), _as_tuple(getattr(mod, name)(x)), strict=True
+                ):
+                    assert got.shape == ref.shape, (key, name)
+                    np.testing.assert_array_equal(got, ref, err_msg=f"{key} {name}")
+
+
+def test_plan_outputs_are_its_workspace(modules):
+    # Documented: the next call overwrites what the previous one returned.
+    doc, mod, _ = modules["three_state_rho"]
+    evaluate = mod.plan("W_rho_B", 5)
+    first = evaluate(_points(doc, 5, seed=0))
+    x = _points(doc, 5, seed=1)
+    second = evaluate(x)
+    assert all(a is b for a, b in zip(first, second, strict=True))
+    np.testing.assert_array_equal(first[0], mod.W_rho_B(x)[0])
+    other = mod.plan("W_rho_B", 5)(_points(doc, 5, seed=2))
+    assert not np.may_share_memory(other[0], second[0])  # each plan has its own
+
+
+def test_plan_bad_input(modules):
+    doc, mod, _ = modules["three_state_rho"]
+    with pytest.raises(ValueError, match="no batch function 'M'"):
+        mod.plan("M", 3)
+    for count in (0, -1, 2.0, True):
+        with pytest.raises(ValueError, match="positive integer"):
+            mod.plan("W", count)
+    evaluate = mod.plan("W", 3)
+    for bad in (_points(doc, 4), _points(doc, 3)[:, :2], _points(doc, 1)[0]):
+        with pytest.raises(ValueError, match="this plan takes"):
+            evaluate(bad)
+    bperp = modules["three_state_bperp"][1]
+    with pytest.raises(ValueError, match="no batch function 'W_rho_B'"):
+        bperp.plan("W_rho_B", 3)
+
+
 def test_sparse_table_uses_the_generic_loop(tmp_path):
     # W = diag(1 + x_k^3), 5 states: one block per monomial above degree 1,
     # more than the block-wise code is worth; the per-degree loop is used.

@@ -24,6 +24,8 @@ path-integral law along the geodesic is run with ``dt`` cut to a tenth of
 the fastest closed-loop time constant when ``rho`` requires it.
 """
 
+import types
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -172,6 +174,13 @@ def test_line_quadrature_and_fused_evaluation_on_the_generated_module(ccm3):
     separate = CCMController(ccm3, "line")
     separate._fused = None
     assert fused._fused is not None
+    # A module without plan (older generated code): its unplanned W_rho_B
+    # gives the same floats as the plan.
+    unplanned_module = types.SimpleNamespace(
+        **{k: getattr(ccm3, k) for k in dir(ccm3) if not k.startswith("__") and k != "plan"}
+    )
+    unplanned = CCMController(unplanned_module, "line")
+    assert unplanned._fused is unplanned_module.W_rho_B and fused._fused is not ccm3.W_rho_B
     rng = np.random.default_rng(3)
     worst = 0.0
     for _ in range(30):
@@ -180,6 +189,8 @@ def test_line_quadrature_and_fused_evaluation_on_the_generated_module(ccm3):
         u_ref = rng.normal(size=1)
         u = fused.control(x, x_ref, u_ref)
         np.testing.assert_allclose(u, separate.control(x, x_ref, u_ref), rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(u, unplanned.control(x, x_ref, u_ref))
+        assert fused.last_diagnostics.energy == unplanned.last_diagnostics.energy
         k, k_fine = u - u_ref, fine.control(x, x_ref, u_ref) - u_ref
         worst = max(worst, np.abs(k - k_fine).max() / np.abs(k_fine).max())
         assert fused.last_diagnostics.energy == pytest.approx(
