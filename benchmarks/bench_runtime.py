@@ -5,14 +5,17 @@ straight line, min-norm) on 3- and 6-state non-constant polynomial CCMs,
 and studies how tracking changes when the geodesic gets only a few Newton
 iterations per step (the dynamic realisation).
 
-The metrics are the certified hand-made fixtures of
-``tests/runtime/runtime_fixtures.py`` (chain of integrators in polynomial
-coordinates), evaluated "generated style" (monomials @ coefficients), so
-the times include a realistic metric-module cost, printed separately, and
-a metric synthesised at start for the seed's 3-state system (``ccm3``, as
-in ``tests/runtime/test_ccm3_closed_loop.py``; about 5 s, needs the
-synthesis dependencies, and is skipped without them), written as a
-generated module and imported.
+The metrics are the chain-of-integrators CCMs (in polynomial coordinates)
+of ``tests/runtime/runtime_fixtures.py``, turned into certificates with
+exact polynomials and generated as metric modules (``chain_module``), so
+the times are those of real generated code (the module's own costs are
+printed separately); and a metric synthesised at start for the seed's
+3-state system (``ccm3``, as in ``tests/runtime/test_ccm3_closed_loop.py``;
+under a second), verified, generated and imported. The chain modules are
+CCMs by construction, not SOS certificates, so they say ``VERIFIED =
+False`` and the controller tests ``W``'s Cholesky factor at every step;
+for the verified ``ccm3`` on its box the certificate proves ``W`` positive
+definite and that test is skipped.
 
 Run: ``python benchmarks/bench_runtime.py``.
 """
@@ -24,6 +27,7 @@ import os
 import sys
 import tempfile
 import time
+from fractions import Fraction
 from pathlib import Path
 
 # Small-matrix work: a multi-threaded BLAS only adds synchronisation (and on
@@ -44,17 +48,70 @@ from sosccm.runtime import (  # noqa: E402
 )
 
 
-def _load_fixtures():
-    path = ROOT / "tests" / "runtime" / "runtime_fixtures.py"
-    spec = importlib.util.spec_from_file_location("runtime_fixtures", path)
+def _load(relative, name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / relative)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-FIX = _load_fixtures()
+FIX = _load("tests/runtime/runtime_fixtures.py", "runtime_fixtures")
+# Exact polynomial algebra and certificate documents of the codegen tests.
+CERT = _load("tests/codegen/codegen_fixtures.py", "codegen_fixtures")
 LAM = 0.5
 DT, T_END = 0.02, 6.0
+_MODULES = tempfile.TemporaryDirectory(prefix="bench_runtime_")
+
+
+def chain_module(base, name):
+    """A chain fixture as a generated metric module, through a certificate.
+
+    ``x = psi(z)`` is polynomial with a polynomial inverse, so ``W(x) = J W_z
+    J'``, ``f(x) = J A_z z(x)`` and ``B = J B_z`` (constant: no coordinate
+    has the last state as parent) are exact polynomials once the float
+    ``W_z`` and couplings are read as exact binary fractions. The module says
+    ``VERIFIED = False``: the fixture is a CCM by construction, not by an SOS
+    certificate, so the controller also tests ``W``'s Cholesky factor at
+    every step, as it does for any unverified module.
+    """
+    from sosccm.codegen import load_metric_module, write_metric_module
+    from sosccm.verify import load_certificate
+
+    n = base.NSTATES
+    exact = [CERT.const(Fraction(float(c)), n) for c in base.c]
+    z = [CERT.var(0, n)]
+    for i in range(1, n):
+        zp = z[base.parents[i]]
+        z.append(CERT.add(CERT.var(i, n), CERT.mul(CERT.scale(-1, exact[i]), zp, zp)))
+    J = [[CERT.const(int(i == j), n) for j in range(n)] for i in range(n)]
+    for i in range(1, n):
+        J[i][base.parents[i]] = CERT.mul(CERT.scale(2, exact[i]), z[base.parents[i]])
+    Wz = 0.5 * (base.Wz + base.Wz.T)
+    JWz = [
+        [CERT.add(*[CERT.scale(Fraction(float(Wz[k, j])), J[i][k]) for k in range(n)])
+         for j in range(n)]
+        for i in range(n)
+    ]  # fmt: skip
+    W = [[CERT.add(*[CERT.mul(JWz[i][k], J[j][k]) for k in range(n)]) for j in range(n)]
+         for i in range(n)]  # fmt: skip
+    zdot = [CERT.add(*[CERT.scale(Fraction(float(base.Az[i, k])), z[k]) for k in range(n)])
+            for i in range(n)]  # fmt: skip
+    f = [CERT.add(*[CERT.mul(J[i][k], zdot[k]) for k in range(n)]) for i in range(n)]
+    B = [[CERT.const(int(i == n - 1), n)] for i in range(n)]
+    doc = CERT.document(
+        name,
+        list(base.STATE_NAMES),
+        ["u"],
+        f,
+        B,
+        W,
+        rho=CERT.const(Fraction(float(base.rho_value)), n),
+        domain={"kind": "global"},
+        halfwidth=["1"] * n,
+        alpha2=None,
+    )
+    path = write_metric_module(load_certificate(doc), _MODULES.name)
+    return load_metric_module(path)
 
 
 def systems():
@@ -62,10 +119,10 @@ def systems():
     base3 = FIX.ChainCCM(3, [0.5, 0.8], lam=LAM)
     base6 = FIX.ChainCCM(6, [0.5, 0.4, 0.3, 0.6, 0.5], parents=[0, 1, 0, 3, 1], lam=LAM)
     return [
-        ("3-state", FIX.GeneratedStyle(base3, 4), base3, [0.8, -0.4, 0.3], [-0.4, 0.3, 0.4]),
+        ("3-state", chain_module(base3, "chain3"), base3, [0.8, -0.4, 0.3], [-0.4, 0.3, 0.4]),
         (
             "6-state",
-            FIX.GeneratedStyle(base6, 4),
+            chain_module(base6, "chain6"),
             base6,
             [0.5, -0.3, 0.2, 0.4, -0.2, 0.1],
             [-0.2, 0.2, 0.1, -0.2, 0.2, -0.1],
@@ -82,7 +139,7 @@ def synthesised_ccm3(folder):
         from sosccm.ccm import System, synthesize
         from sosccm.codegen import load_metric_module, write_metric_module
     except ImportError as exc:
-        print(f"(ccm3 row skipped: {exc})")
+        print(f"# ccm3 rows skipped: {exc}", file=sys.stderr)
         return None
     x1, x2, x3, u = sp.symbols("x1 x2 x3 u")
     system = System(
@@ -95,7 +152,8 @@ def synthesised_ccm3(folder):
     )
     t = time.perf_counter()
     result = synthesize(system, degree=2, rho_degree=2, lam=0.5, max_condition=100)
-    print(f"ccm3 synthesised in {time.perf_counter() - t:.1f} s, verified: {result.verified}")
+    elapsed = time.perf_counter() - t
+    print(f"# ccm3 synthesised in {elapsed:.1f} s, verified: {result.verified}", file=sys.stderr)
     path = write_metric_module(result.certificate, folder, report=result.verification)
     return load_metric_module(path)
 
@@ -165,20 +223,25 @@ def _time_modes(name, metric, ref, x0, timepts):
     return rows
 
 
+def timing_cases(timepts):
+    """(name, metric, reference, initial state) of every timed closed loop."""
+    cases = []
+    for name, metric, _, x0_ref, offset in systems():
+        ref = reference_for(metric, x0_ref, timepts)
+        cases.append((name, metric, ref, np.asarray(x0_ref) + np.asarray(offset)))
+    ccm3 = synthesised_ccm3(_MODULES.name)
+    if ccm3 is not None:
+        # The test's reference: u* = 0.3 sin(t) from near 0.
+        ref = generate_reference(ccm3, lambda t: [0.3 * np.sin(t)], [0.1, -0.1, 0.05], timepts)
+        cases.append(("ccm3", ccm3, ref, ref.states[0] + np.array([-0.4, 0.3, 0.4])))
+    return cases
+
+
 def timing_table():
     timepts = np.arange(0, T_END + 1e-9, DT)
     rows = []
-    for name, metric, _, x0_ref, offset in systems():
-        ref = reference_for(metric, x0_ref, timepts)
-        x0 = np.asarray(x0_ref) + np.asarray(offset)
+    for name, metric, ref, x0 in timing_cases(timepts):
         rows += _time_modes(name, metric, ref, x0, timepts)
-    with tempfile.TemporaryDirectory() as folder:
-        ccm3 = synthesised_ccm3(folder)
-        if ccm3 is not None:
-            # The test's reference: u* = 0.3 sin(t) from near 0.
-            ref = generate_reference(ccm3, lambda t: [0.3 * np.sin(t)], [0.1, -0.1, 0.05], timepts)
-            x0 = ref.states[0] + np.array([-0.4, 0.3, 0.4])
-            rows += _time_modes("ccm3", ccm3, ref, x0, timepts)
     return rows
 
 

@@ -19,11 +19,12 @@ Groups (``--only`` takes a comma-separated list of them):
     batch of 10,000 states.
 ``runtime``
     Control-step times of ``CCMController`` along a closed-loop run on the
-    runtime fixtures of ``bench_runtime.py`` (median and p99).
+    generated modules of ``bench_runtime.timing_cases`` (the 3- and 6-state
+    chains, unverified, and the synthesised, verified ccm3; median and p99).
 
 The other scripts are imported, not edited: their public functions
 (``bench_sos.measure``, ``bench_verify.build_gradient_certificate``,
-``bench_runtime.systems`` / ``reference_for`` / ``Timed``) are called with
+``bench_runtime.timing_cases`` / ``Timed``) are called with
 smaller sizes here. Every time is the median over repeated runs (synthesis:
 ``--repeats``, one run each in ``--quick``; generated code and controller
 steps: thousands of calls). numpy's BLAS is limited to one thread (small
@@ -274,7 +275,7 @@ def group_codegen(quick: bool) -> list[dict]:
 
 
 def group_runtime(quick: bool) -> list[dict]:
-    """Controller step times along a closed-loop run (bench_runtime fixtures)."""
+    """Controller step times along a closed-loop run (bench_runtime.timing_cases)."""
     import bench_runtime as br
 
     from sosccm.runtime import CCMController, simulate_tracking
@@ -282,16 +283,15 @@ def group_runtime(quick: bool) -> list[dict]:
     horizon = 2.0 if quick else br.T_END
     timepts = np.arange(0, horizon + 1e-9, br.DT)
     rows = []
-    for name, metric, _, x0_ref, offset in br.systems():
-        ref = br.reference_for(metric, x0_ref, timepts)
-        x0 = np.asarray(x0_ref) + np.asarray(offset)
+    for name, metric, ref, x0 in br.timing_cases(timepts):
+        kind = "verified" if metric.VERIFIED else "unverified"
         for mode in ("geodesic", "line", "min_norm"):
             timed = br.Timed(CCMController(metric, mode))
             simulate_tracking(metric, timed, ref, x0, timepts)
             ts = np.array(timed.times[5:]) * 1e6
             rows.append(
                 _row(
-                    f"runtime: {name} fixture, {mode}, dt {br.DT}",
+                    f"runtime: {name} ({kind} module), {mode}, dt {br.DT}",
                     n=metric.NSTATES,
                     med=float(np.median(ts)),
                     p99=float(np.percentile(ts, 99)),
