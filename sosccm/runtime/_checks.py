@@ -1,4 +1,4 @@
-"""Argument and metric-module checks shared by the runtime modules.
+"""Argument and metric-module checks and lookups shared by the runtime modules.
 
 The runtime is copied next to generated metric modules into other projects,
 so it cannot use ``sosccm._validate``; this module is its small stand-in.
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["as_vector", "check_metric"]
+__all__ = ["as_vector", "check_metric", "planned"]
 
 _REQUIRED = ("NSTATES", "NINPUTS", "FORM", "LAMBDA", "W", "dW_dx", "f", "B", "in_domain")
 
@@ -100,3 +100,18 @@ def check_metric(metric: Any, require_inputs: bool = True) -> tuple[int, int]:
     if not np.isfinite(lam) or lam < 0:
         raise ValueError(f"metric.LAMBDA must be finite and non-negative, found {lam}")
     return n, m
+
+
+def planned(metric: Any, name: str, count: int) -> Any:
+    """``metric.plan(name, count)``, or ``metric.<name>`` if the module cannot plan it.
+
+    A plan (``docs/metric_module.md``) returns views of its workspace that
+    its next call overwrites; callers that keep a result copy it.
+    """
+    planner = getattr(metric, "plan", None)
+    if callable(planner):
+        try:
+            return planner(name, count)
+        except ValueError:
+            pass
+    return getattr(metric, name)

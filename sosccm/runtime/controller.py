@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import as_vector, check_metric
+from ._checks import as_vector, check_metric, planned
 from ._linalg import all_finite, solve_trusted, spd_solve
 from .chebyshev import clenshaw_curtis_weights, lobatto_nodes
 from .geodesic import GeodesicError, GeodesicSolver
@@ -243,7 +243,7 @@ class CCMController:
         # the fused function, planned for the node count when it can be
         # (both optional in docs/metric_module.md).
         fused = getattr(metric, "W_rho_B", None) if mode != "min_norm" else None
-        self._fused = _planned(metric, "W_rho_B", self.line_nodes) if callable(fused) else None
+        self._fused = planned(metric, "W_rho_B", self.line_nodes) if callable(fused) else None
         self._warned_domain = False
         self._pending: dict[str, Any] | None = None
         self._diagnostics: ControlDiagnostics | None = None
@@ -601,17 +601,6 @@ class CCMController:
             fallback_reason=p["reason"],
             correction=p["u"] - p["u_ref"],
         )
-
-
-def _planned(metric: Any, name: str, count: int):
-    """``metric.plan(name, count)``, or ``metric.<name>`` when the module has no plan."""
-    planner = getattr(metric, "plan", None)
-    if callable(planner):
-        try:
-            return planner(name, count)
-        except ValueError:
-            pass
-    return getattr(metric, name)
 
 
 def _pd_certified(metric: Any) -> bool:

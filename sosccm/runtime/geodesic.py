@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import as_vector, check_metric
+from ._checks import as_vector, check_metric, planned
 from ._linalg import all_finite, spd_check, spd_inverse, spd_solve
 from .chebyshev import clenshaw_curtis_weights, interior_basis, lobatto_nodes
 
@@ -210,7 +210,11 @@ class GeodesicSolver:
         self.warm_start = bool(warm_start)
         self.hessian = hessian
         self.reuse_hessian = bool(reuse_hessian)
-        self._fused = getattr(metric, "W_and_dW_dx", None)
+        # Planned evaluations (docs/metric_module.md) at the node count, and
+        # of dW_dx at the shifted nodes of the Newton Hessian.
+        fused = getattr(metric, "W_and_dW_dx", None)
+        self._fused = planned(metric, "W_and_dW_dx", nnodes) if callable(fused) else None
+        self._dW_shifted = planned(metric, "dW_dx", nnodes * self.nstates)
         self.s = lobatto_nodes(nnodes)
         self.weights = clenshaw_curtis_weights(nnodes)
         self._phi, self._dphi = interior_basis(degree, self.s)
@@ -264,8 +268,10 @@ class GeodesicSolver:
         else:
             # With the shared monomials dW costs little more than W alone,
             # and an accepted trial path needs it for the next gradient.
+            # Copies: a plan's outputs are overwritten by its next call, and
+            # this evaluation may outlive the trials of a line search.
             W, dW = self._fused(points)
-            W = np.asarray(W, dtype=float)
+            W, dW = np.array(W, dtype=float), np.array(dW, dtype=float)
         v, ok = spd_solve(W, tangents)
         if not ok:
             return None
@@ -358,7 +364,7 @@ class GeodesicSolver:
         N, n, nb = self.nnodes, self.nstates, self._nbasis
         h = 1e-7 * (1.0 + np.abs(ev.points).max())
         shifted = (ev.points[:, None, :] + h * self._eye).reshape(N * n, n)
-        dW_shift = np.asarray(self.metric.dW_dx(shifted), dtype=float).reshape(N, n * n, n, n)
+        dW_shift = np.asarray(self._dW_shifted(shifted), dtype=float).reshape(N, n * n, n, n)
         vv = (ev.v[:, :, None] * ev.v[:, None, :]).reshape(N, 1, n * n)
         quad_shift = (vv @ dW_shift.reshape(N, n * n, n * n).transpose(0, 2, 1)).reshape(N, n, n)
         S = (quad_shift - quad[:, None, :]) / h

@@ -164,6 +164,43 @@ def test_path_integral_along_the_geodesic_full_horizon(ccm3, index):
     check_run(ccm3, res, offset, error_horizon=T)
 
 
+def _without_plan(module):
+    """The module's interface minus ``plan`` (what older generated code offers)."""
+    names = [k for k in dir(module) if not k.startswith("__") and k != "plan"]
+    return types.SimpleNamespace(**{k: getattr(module, k) for k in names})
+
+
+def test_planned_geodesic_equals_the_unplanned_one(ccm3):
+    # The solver keeps evaluations across line-search trials, so it copies
+    # what a plan returns; any aliasing would change the iterates. Same
+    # floats in, same floats out, along a warm-started sequence of steps.
+    planned, plain = CCMController(ccm3, "geodesic"), CCMController(_without_plan(ccm3), "geodesic")
+    assert planned.geodesic._fused is not ccm3.W_and_dW_dx
+    assert plain.geodesic._fused is plain.metric.W_and_dW_dx
+    rng = np.random.default_rng(11)
+    x_ref = np.array([0.1, -0.1, 0.05])
+    iterations = 0
+    for _ in range(25):
+        x_ref = x_ref + rng.uniform(-0.05, 0.05, 3)
+        x = x_ref + rng.uniform(-1.2, 1.2, 3)
+        u_ref = rng.normal(size=1)
+        np.testing.assert_array_equal(
+            planned.control(x, x_ref, u_ref), plain.control(x, x_ref, u_ref)
+        )
+        a, b = planned.last_diagnostics, plain.last_diagnostics
+        assert (a.energy, a.iterations, a.path) == (b.energy, b.iterations, b.path) == (
+            a.energy, a.iterations, "geodesic")  # fmt: skip
+        iterations += a.iterations
+    assert iterations > 25  # the steps really iterated
+    # The invariant itself: an evaluation stays valid after later ones.
+    solver = planned.geodesic
+    first = solver._evaluate(np.zeros((solver.degree - 1, 3)), x_ref, x)
+    solver._evaluate(np.full((solver.degree - 1, 3), 0.1), x_ref, x)
+    W, dW = ccm3.W_and_dW_dx(first.points)
+    np.testing.assert_array_equal(first.W, W)
+    np.testing.assert_array_equal(first.dW, dW)
+
+
 def test_line_quadrature_and_fused_evaluation_on_the_generated_module(ccm3):
     # The generated module has W_rho_B; the line controller uses it, agrees
     # with the separate W, rho, B calls, and its default quadrature is
@@ -176,9 +213,7 @@ def test_line_quadrature_and_fused_evaluation_on_the_generated_module(ccm3):
     assert fused._fused is not None
     # A module without plan (older generated code): its unplanned W_rho_B
     # gives the same floats as the plan.
-    unplanned_module = types.SimpleNamespace(
-        **{k: getattr(ccm3, k) for k in dir(ccm3) if not k.startswith("__") and k != "plan"}
-    )
+    unplanned_module = _without_plan(ccm3)
     unplanned = CCMController(unplanned_module, "line")
     assert unplanned._fused is unplanned_module.W_rho_B and fused._fused is not ccm3.W_rho_B
     rng = np.random.default_rng(3)
