@@ -210,16 +210,34 @@ MODES = (
 )
 
 
-def _time_modes(name, metric, ref, x0, timepts):
-    rows = []
-    for mode, options in MODES:
+REPEATS = 5  # closed-loop runs per mode: the host's speed drifts by 20 % between runs
+
+
+def step_times(metric, mode, ref, x0, timepts, repeats=REPEATS, **options):
+    """Control-step times of `repeats` closed-loop runs, microseconds.
+
+    Returns the median over runs of each run's median, the 99th percentile
+    of all steps, the lowest and highest run median, and the step count.
+    """
+    medians, steps = [], []
+    for _ in range(repeats):
         timed = Timed(CCMController(metric, mode, **options))
         simulate_tracking(metric, timed, ref, x0, timepts)
         ts = np.array(timed.times[5:]) * 1e6  # drop the cold start
+        medians.append(np.median(ts))
+        steps.append(ts)
+    steps = np.concatenate(steps)
+    return np.median(medians), np.percentile(steps, 99), min(medians), max(medians), steps.size
+
+
+def _time_modes(name, metric, ref, x0, timepts):
+    rows = []
+    for mode, options in MODES:
+        med, p99, lo, hi, count = step_times(metric, mode, ref, x0, timepts, **options)
         label = mode + "".join(f" {k}={v}" for k, v in options.items())
-        rows.append((name, label, np.median(ts), np.percentile(ts, 99), ts.size))
+        rows.append((name, label, med, p99, f"{lo:.0f}-{hi:.0f}", count))
     cost = module_cost(metric, CCMController(metric).geodesic.nnodes)
-    rows.append((name, "module (11 nodes)", cost, None, None))
+    rows.append((name, "module (11 nodes)", cost, None, None, None))
     return rows
 
 
@@ -289,14 +307,17 @@ def budget_table(dt):
 
 
 def main() -> None:
-    print(f"control-step time along a closed-loop run (dt = {DT}, {T_END} s), microseconds")
-    print(f"{'system':8} {'mode':22} {'median':>9} {'p99':>9} {'steps':>6}")
-    for name, mode, med, p99, count in timing_table():
+    print(
+        f"control-step time along {REPEATS} closed-loop runs (dt = {DT}, {T_END} s), "
+        "microseconds: median of the run medians, p99 of all steps, range of the run medians"
+    )
+    print(f"{'system':8} {'mode':22} {'median':>9} {'p99':>9} {'range':>9} {'steps':>6}")
+    for name, mode, med, p99, spread, count in timing_table():
         if p99 is None:
             costs = "  ".join(f"{k} {v:.0f}" for k, v in med.items())
             print(f"{name:8} {mode:22} {costs}")
         else:
-            print(f"{name:8} {mode:22} {med:9.0f} {p99:9.0f} {count:6d}")
+            print(f"{name:8} {mode:22} {med:9.0f} {p99:9.0f} {spread:>9} {count:6d}")
     if "--timing" in sys.argv:
         return
     print()

@@ -278,24 +278,22 @@ def group_runtime(quick: bool) -> list[dict]:
     """Controller step times along a closed-loop run (bench_runtime.timing_cases)."""
     import bench_runtime as br
 
-    from sosccm.runtime import CCMController, simulate_tracking
-
     horizon = 2.0 if quick else br.T_END
     timepts = np.arange(0, horizon + 1e-9, br.DT)
     rows = []
     for name, metric, ref, x0 in br.timing_cases(timepts):
         kind = "verified" if metric.VERIFIED else "unverified"
         for mode in ("geodesic", "line", "min_norm"):
-            timed = br.Timed(CCMController(metric, mode))
-            simulate_tracking(metric, timed, ref, x0, timepts)
-            ts = np.array(timed.times[5:]) * 1e6
+            med, p99, _, _, count = br.step_times(
+                metric, mode, ref, x0, timepts, repeats=1 if quick else br.REPEATS
+            )
             rows.append(
                 _row(
                     f"runtime: {name} ({kind} module), {mode}, dt {br.DT}",
                     n=metric.NSTATES,
-                    med=float(np.median(ts)),
-                    p99=float(np.percentile(ts, 99)),
-                    status=f"{ts.size} steps",
+                    med=float(med),
+                    p99=float(p99),
+                    status=f"{count} steps",
                 )
             )
     return rows

@@ -238,6 +238,20 @@ class CCMController:
         # the energy's and the integral's node sums.
         self._line_sums = np.empty((2, self.line_nodes))
         self._line_sums[0] = self._line_w
+        # The line's workspace: rows [points; dx; B'] (B' for a constant B),
+        # so that the product that makes the points also writes dx next to
+        # B', and one product of the node sums with [dx, B] gives both the
+        # energy and the path integral.
+        nodes = self.line_nodes
+        work = np.zeros((nodes + 1 + self.ninputs, self.nstates))
+        if self.constant_B:
+            work[nodes + 1 :] = self._B0.T
+        self._line_out, self._line_points, self._line_dx = (
+            work[: nodes + 1],
+            work[:nodes],
+            work[nodes],
+        )
+        self._line_dx_B = work[nodes:].T
         self._weights_half = 0.5 * self._weights
         # W, rho and B at the line nodes from one call, when the module has
         # the fused function, planned for the node count when it can be
@@ -293,7 +307,7 @@ class CCMController:
             if u is not None:
                 return u
 
-        path, reason, result, nodes = "line", None, None, None
+        path, reason, result, integral = "line", None, None, None
         if self.mode != "line":
             try:
                 result = self.geodesic._solve(x_ref, x, self.geodesic.max_iter)
@@ -306,20 +320,20 @@ class CCMController:
         else:
             if straight_inside is None:
                 straight_inside = self._straight_inside(x, x_ref)
-            points, v, energy, nodes = self._line(x, x_ref, straight_inside)
+            points, v, energy, integral = self._line(x, x_ref, straight_inside)
             iterations, converged = 0, True
             if v is None:
                 path, reason = "none", "W is not positive definite on the line; returned u_ref"
 
-        u = self._feedback(path, x, x_ref, u_ref, points, v, energy, nodes)
+        u = self._feedback(path, x, x_ref, u_ref, points, v, energy, integral)
         if path == "geodesic" and not all_finite(u):
             # Retry on the line before giving up on feedback.
             straight_inside = self._straight_inside(x, x_ref)
-            points, v, energy, nodes = self._line(x, x_ref, straight_inside)
+            points, v, energy, integral = self._line(x, x_ref, straight_inside)
             path, reason = "line", "non-finite control on the geodesic; used the line"
             iterations, converged = 0, True
             u = self._feedback(
-                path if v is not None else "none", x, x_ref, u_ref, points, v, energy, nodes
+                path if v is not None else "none", x, x_ref, u_ref, points, v, energy, integral
             )
         if v is None or not all_finite(u):
             u, path = u_ref, "none"
@@ -358,41 +372,21 @@ class CCMController:
     # -- pieces --------------------------------------------------------------
 
     def _line_control(self, x, x_ref, u_ref, inside, start) -> np.ndarray | None:
-        """The line mode's common case, in as few numpy calls as possible.
+        """The line mode's common case, with the fewest calls.
 
-        The same arithmetic as :meth:`_line` and :meth:`_path_integral`,
-        specialised to a module with the fused ``W_rho_B``, a constant ``B``
-        and a domain whose segment test is cheap. Returns None, without side
-        effects, when the step needs the general path of :meth:`control`
-        (another case, or a failure on the line).
+        The arithmetic of :meth:`_line` and :meth:`_path_integral` for a
+        module with the fused ``W_rho_B`` and a domain whose segment test
+        is cheap. Returns None, without side effects,
+        when the step needs the general path of :meth:`control` (another
+        case, or a failure on the line).
         """
-        if inside is None or self._fused is None or not self.constant_B:
+        if inside is None or self._fused is None:
             return None
-        ends = self._ends
-        ends[0] = x_ref
-        ends[1] = x
-        points_dx = self._line_basis.dot(ends)
-        dx = points_dx[-1]
-        W, rho, _ = self._fused(points_dx[:-1])
-        if inside and self._pd_certified:
-            v = solve_trusted(W, dx)
-        else:
-            v, ok = spd_solve(W, dx)
-            if not ok:
-                return None
-        sums = self._line_sums
-        np.multiply(self._line_w_half, rho, out=sums[1])
-        g = sums.dot(v)  # rows: sum w_i v_i and sum w_i rho_i v_i / 2
-        energy = float(g[0].dot(dx))
-        # A finite energy needs every entry of g[0] finite, hence (positive
-        # weights) every v_i.
-        if not math.isfinite(energy):
+        points, v, energy, integral = self._line(x, x_ref, inside)
+        if v is None:
             return None
-        correction = g[1].dot(self._B0)
-        if self._gain is not None:
-            correction = self._gain.dot(correction)
-        u = u_ref - correction
-        if not all_finite(u):
+        u = u_ref - (integral if self._gain is None else self._gain.dot(integral))
+        if not math.isfinite(sum(u.tolist())):
             return None
         if not inside:
             self._warn_outside()
@@ -434,25 +428,25 @@ class CCMController:
         return as_vector(x, n, "x"), as_vector(x_ref, n, "x_ref"), as_vector(u_ref, m, "u_ref")
 
     def _line(self, x: np.ndarray, x_ref: np.ndarray, inside: bool | None = None):
-        """Straight-line path, ``v = M gamma_s``, energy and node values.
+        """Straight-line path, ``v = M gamma_s``, energy and path integral.
 
-        Returns ``(points, v, energy, nodes)``; ``v`` is None on failure, and
-        `nodes` is ``(rho, B, g)`` when the fused ``W_rho_B`` evaluated
-        ``rho`` and ``B`` at the points with ``W``, where ``g = sum_i w_i
-        rho_i v_i / 2``; else None. `inside` is the result of
-        :meth:`_straight_inside` when known. On a segment inside the domain
-        of a verified certificate, ``W`` is proved positive definite
-        (``ALPHA1 I <= W``, condition number at most ``ALPHA2 / ALPHA1``),
-        so the Cholesky test is skipped.
+        Returns ``(points, v, energy, integral)``: ``v`` is None on failure;
+        `integral` is ``1/2 sum_i w_i rho_i B_i' v_i`` when the fused
+        ``W_rho_B`` evaluated ``rho`` and ``B`` with ``W``, else None.
+        `points` is a view of the controller's workspace, overwritten by the
+        next call. `inside` is the result of :meth:`_straight_inside` when
+        known. On a segment inside the domain of a verified certificate,
+        ``W`` is proved positive definite (``ALPHA1 I <= W``, condition
+        number at most ``ALPHA2 / ALPHA1``), so the Cholesky test is skipped.
         """
-        # Small-array numpy calls cost about 1 us each: the points come from
-        # one product (a broadcast costs twice a plain call), and products
-        # are written .dot, about half the overhead of @.
+        # Small-array numpy calls cost about 1 us each (a broadcast twice
+        # that), so the points and dx come from one product into the
+        # workspace, and products are written .dot (half the overhead of @).
         ends = self._ends
         ends[0] = x_ref
         ends[1] = x
-        points_dx = self._line_basis.dot(ends)
-        points, dx = points_dx[:-1], points_dx[-1]
+        self._line_basis.dot(ends, out=self._line_out)
+        points, dx = self._line_points, self._line_dx
         fused = self._fused is not None
         if fused:
             W, rho, B = self._fused(points)
@@ -464,46 +458,48 @@ class CCMController:
             v, ok = spd_solve(np.asarray(W, dtype=float), dx)
             if not ok:
                 return points, None, np.nan, None
-        nodes = None
-        if fused:
+        integral = None
+        if not fused:
+            energy = float(self._line_w.dot(v.dot(dx)))
+        else:
             sums = self._line_sums
             np.multiply(self._line_w_half, rho, out=sums[1])
-            g = sums.dot(v)
-            energy = float(g[0].dot(dx))
-            nodes = rho, B, g[1]
-        else:
-            energy = float(self._line_w.dot(v.dot(dx)))
+            g = sums.dot(v)  # rows: sum w_i v_i and sum w_i rho_i v_i / 2
+            if self.constant_B:
+                h = g.dot(self._line_dx_B)
+                energy, integral = float(h[0, 0]), h[1, 1:]
+            else:
+                energy = float(g[0].dot(dx))
+                weighted = v * sums[1][:, None]
+                integral = weighted.reshape(-1).dot(np.reshape(B, (-1, self.ninputs)))
         # With positive weights, a finite energy means a finite v.
         if not math.isfinite(energy):
             return points, None, np.nan, None
-        return points, v, energy, nodes
+        return points, v, energy, integral
 
-    def _path_integral(self, path, points, v, u_ref, nodes=None) -> np.ndarray:
+    def _path_integral(self, path, points, v, u_ref, integral=None) -> np.ndarray:
         """``u_ref - 1/2 sum_i w_i rho_i B_i' v_i`` with the weights of the path's nodes.
 
-        `nodes` is ``(rho, B, g)`` from :meth:`_line` when already evaluated.
+        `integral` is the sum from :meth:`_line` when already evaluated.
         """
-        if nodes is not None:
-            rho, B, g = nodes
-            if self.constant_B:
-                return u_ref - g.dot(self._B0)
-        else:
-            rho, B = self.metric.rho(points), None
+        if integral is not None:
+            return u_ref - integral
+        rho = self.metric.rho(points)
         half = self._weights_half if path == "geodesic" else self._line_w_half
         wrho = half * rho
         if self.constant_B:
             return u_ref - wrho.dot(v).dot(self._B0)
-        if B is None:
-            B = self.metric.B(points)
         weighted = v * wrho[:, None]
-        return u_ref - weighted.reshape(-1).dot(np.reshape(B, (-1, self.ninputs)))
+        return u_ref - weighted.reshape(-1).dot(
+            np.reshape(self.metric.B(points), (-1, self.ninputs))
+        )
 
-    def _feedback(self, path, x, x_ref, u_ref, points, v, energy, nodes=None) -> np.ndarray:
+    def _feedback(self, path, x, x_ref, u_ref, points, v, energy, integral=None) -> np.ndarray:
         if path == "none":
             return u_ref
         if self.mode == "min_norm":
             return self._min_norm(x, x_ref, u_ref, v, energy)
-        u = self._path_integral(path, points, v, u_ref, nodes)
+        u = self._path_integral(path, points, v, u_ref, integral)
         if self._gain is not None:
             # Guaranteed cost: delta_u = -R^-1 B' M delta_x, i.e. the rho = 2
             # path integral premultiplied by the module's INPUT_GAIN = R^-1.
