@@ -213,27 +213,36 @@ MODES = (
 REPEATS = 5  # closed-loop runs per mode: the host's speed drifts by 20 % between runs
 
 
-def step_times(metric, mode, ref, x0, timepts, repeats=REPEATS, **options):
-    """Control-step times of `repeats` closed-loop runs, microseconds.
+def step_times(metric, configs, ref, x0, timepts, repeats=REPEATS):
+    """Control-step times of closed-loop runs, microseconds, per controller config.
 
-    Returns the median over runs of each run's median, the 99th percentile
-    of all steps, the lowest and highest run median, and the step count.
+    `configs` is a sequence of ``(mode, options)``. The configurations take
+    turns, `repeats` rounds, so that a slow spell of the host hits them all
+    alike. Returns, per config, the median over runs of each run's median,
+    the 99th percentile of all steps, the lowest and highest run median,
+    and the step count.
     """
-    medians, steps = [], []
+    medians = [[] for _ in configs]
+    steps = [[] for _ in configs]
     for _ in range(repeats):
-        timed = Timed(CCMController(metric, mode, **options))
-        simulate_tracking(metric, timed, ref, x0, timepts)
-        ts = np.array(timed.times[5:]) * 1e6  # drop the cold start
-        medians.append(np.median(ts))
-        steps.append(ts)
-    steps = np.concatenate(steps)
-    return np.median(medians), np.percentile(steps, 99), min(medians), max(medians), steps.size
+        for k, (mode, options) in enumerate(configs):
+            timed = Timed(CCMController(metric, mode, **options))
+            simulate_tracking(metric, timed, ref, x0, timepts)
+            ts = np.array(timed.times[5:]) * 1e6  # drop the cold start
+            medians[k].append(np.median(ts))
+            steps[k].append(ts)
+    out = []
+    for meds, runs in zip(medians, steps, strict=True):
+        runs = np.concatenate(runs)
+        out.append((np.median(meds), np.percentile(runs, 99), min(meds), max(meds), runs.size))
+    return out
 
 
 def _time_modes(name, metric, ref, x0, timepts):
     rows = []
-    for mode, options in MODES:
-        med, p99, lo, hi, count = step_times(metric, mode, ref, x0, timepts, **options)
+    for (mode, options), (med, p99, lo, hi, count) in zip(
+        MODES, step_times(metric, MODES, ref, x0, timepts), strict=True
+    ):
         label = mode + "".join(f" {k}={v}" for k, v in options.items())
         rows.append((name, label, med, p99, f"{lo:.0f}-{hi:.0f}", count))
     cost = module_cost(metric, CCMController(metric).geodesic.nnodes)

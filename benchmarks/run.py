@@ -283,10 +283,11 @@ def group_runtime(quick: bool) -> list[dict]:
     rows = []
     for name, metric, ref, x0 in br.timing_cases(timepts):
         kind = "verified" if metric.VERIFIED else "unverified"
-        for mode in ("geodesic", "line", "min_norm"):
-            med, p99, _, _, count = br.step_times(
-                metric, mode, ref, x0, timepts, repeats=1 if quick else br.REPEATS
-            )
+        modes = ("geodesic", "line", "min_norm")
+        times = br.step_times(
+            metric, [(mode, {}) for mode in modes], ref, x0, timepts, 1 if quick else br.REPEATS
+        )
+        for mode, (med, p99, _, _, count) in zip(modes, times, strict=True):
             rows.append(
                 _row(
                     f"runtime: {name} ({kind} module), {mode}, dt {br.DT}",

@@ -70,8 +70,8 @@ def _pivots_ok(L: np.ndarray) -> bool:
     pivots = L.reshape(-1)[_diagonal_index(L.shape)].tolist()
     if not math.isfinite(sum(pivots)):
         return False
-    lo, hi = min(pivots), max(pivots)
-    return lo * lo >= _MIN_RELATIVE_PIVOT2 * hi * hi
+    pivots.sort()  # cheaper than min and max for a few dozen floats
+    return pivots[0] * pivots[0] >= _MIN_RELATIVE_PIVOT2 * pivots[-1] * pivots[-1]
 
 
 def spd_check(W: np.ndarray) -> bool:
@@ -122,14 +122,24 @@ def spd_solve(W: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, bool]:
             return np.empty(W.shape[:-1]), False
         v = np.linalg.solve(W, np.broadcast_to(b, W.shape[:-1])[..., None])[..., 0]
         return v, all_finite(v)
-    # One errstate for both gufuncs: entering it costs as much as a solve.
-    # The Cholesky factor only certifies W; the solve itself is an LU of
-    # the full W, which also catches a NaN in its upper triangle.
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        if not _pivots_ok(_cholesky(W)):
-            return np.empty(W.shape[:-1]), False
-        v = _solve1(W, b)  # the gufunc broadcasts a shared b over the batch
+    v = _certified_solve(W, b)
+    if v is None:
+        return np.empty(W.shape[:-1]), False
     return v, all_finite(v)
+
+
+# One error state for both gufuncs, set by the decorator: entering a
+# ``with np.errstate(...)`` block costs about as much as the solve itself.
+@np.errstate(invalid="ignore", divide="ignore", over="ignore")
+def _certified_solve(W: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``W_i^-1 b_i`` if the Cholesky factors certify every ``W_i``, else None.
+
+    The factor only certifies W; the solve itself is an LU of the full W,
+    which also catches a NaN in its upper triangle.
+    """
+    if not _pivots_ok(_cholesky(W)):
+        return None
+    return _solve1(W, b)  # the gufunc broadcasts a shared b over the batch
 
 
 def solve_trusted(W: np.ndarray, b: np.ndarray) -> np.ndarray:
