@@ -73,10 +73,13 @@ def sample_domain(metric: Any, count: int = 2000, seed: int = 0) -> np.ndarray:
 def contraction_margin(metric: Any, x: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of the certified contraction matrix at `x`.
 
-    ``C = -d_f W + A W + W A' - rho B B' + 2 LAMBDA W`` (form ``rho``), or
-    ``B_perp' (-d_f W + A W + W A' + 2 LAMBDA W) B_perp`` (form ``bperp``).
-    The certificate proves ``C <= -EPS I`` on the domain, so every value
-    should be at most ``-EPS``.
+    ``C = -d_f W + A W + W A' - rho B B' + 2 LAMBDA W`` (form ``rho``),
+    ``B_perp' (-d_f W + A W + W A' + 2 LAMBDA W) B_perp`` (form ``bperp``),
+    or, for form ``guaranteed_cost``, minus the matrix of its condition,
+    ``C = -[[d_f W - W A' - A W + B R^-1 B', W], [W, Q^-1]]`` (``R^-1`` is
+    the module's ``INPUT_GAIN``, ``Q`` its ``COST_Q``). The certificate
+    proves ``C <= -EPS I`` on the domain, so every value should be at most
+    ``-EPS``.
 
     Parameters
     ----------
@@ -90,7 +93,13 @@ def contraction_margin(metric: Any, x: np.ndarray) -> np.ndarray:
     W, dW, f, A = metric.W(x), metric.dW_dx(x), metric.f(x), metric.A(x)
     AW = A @ W
     C = AW + np.swapaxes(AW, 1, 2) - np.einsum("nkij,nk->nij", dW, f) + 2 * metric.LAMBDA * W
-    if metric.NINPUTS and metric.FORM == "rho":
+    if metric.FORM == "guaranteed_cost":
+        B = metric.B(x)
+        gain = np.asarray(metric.INPUT_GAIN, dtype=float)
+        top = C - B @ gain @ np.swapaxes(B, 1, 2)  # minus the upper-left block
+        q_inv = np.broadcast_to(np.linalg.inv(np.asarray(metric.COST_Q, dtype=float)), W.shape)
+        C = -np.block([[-top, W], [W, q_inv]])
+    elif metric.NINPUTS and metric.FORM == "rho":
         B = metric.B(x)
         C = C - np.asarray(metric.rho(x)).reshape(-1, 1, 1) * (B @ np.swapaxes(B, 1, 2))
     elif metric.NINPUTS:
@@ -292,7 +301,7 @@ def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
         ax.set(
             xlabel=names[i],
             ylabel=names[j],
-            title="contraction margin" + (f" ({rest})" if rest else ""),
+            title=_margin_name(metric) + (f" ({rest})" if rest else ""),
         )
     else:
         ax.plot(g1, margin)
@@ -303,6 +312,10 @@ def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
         return atomic_savefig(fig, path), worst
     finally:
         plt.close(fig)
+
+
+def _margin_name(metric: Any) -> str:
+    return "guaranteed-cost margin" if metric.FORM == "guaranteed_cost" else "contraction margin"
 
 
 def _fmt(value: Any) -> str:
@@ -353,6 +366,11 @@ def write_report(
     sim_png = plot_simulations(metric, results, outdir / f"{name}_simulation.png", target)
 
     verified = summary["verdict"] == "verified"
+    matrix = (
+        "negated guaranteed-cost matrix [[d_f W - W A' - A W + B R^-1 B', W], [W, Q^-1]]"
+        if metric.FORM == "guaranteed_cost"
+        else "contraction matrix"
+    )
     lines = [
         f"# CCM report: {name}",
         "",
@@ -402,9 +420,9 @@ def write_report(
         "",
         f"![eigenvalues]({eig_png.name})",
         "",
-        "## Contraction margin",
+        f"## {_margin_name(metric).capitalize()}",
         "",
-        f"Largest eigenvalue of the contraction matrix on a 2-D slice (certified: <= -EPS = "
+        f"Largest eigenvalue of the {matrix} on a 2-D slice (certified: <= -EPS = "
         f"{-metric.EPS:.3g}); largest sampled value {worst:.4g}.",
         "",
         f"![margin]({margin_png.name})",

@@ -506,6 +506,13 @@ def _input_gain(cert: Certificate) -> list[list[float]] | None:
     return [[to_float(v, "metric.cost.R") for v in row] for row in inverse]
 
 
+def _cost_q(cert: Certificate) -> list[list[float]] | None:
+    """Q of a guaranteed-cost certificate as floats, else None."""
+    if cert.form != "guaranteed_cost":
+        return None
+    return [[to_float(v, "metric.cost.Q") for v in row] for row in cert.cost_Q]
+
+
 def _plain_domain(domain: Mapping[str, Any]) -> dict[str, Any]:
     # DOMAIN must be plain Python data (floats and lists) for the runtime.
     kind = domain["kind"]
@@ -640,7 +647,7 @@ def generate_metric_module(
     )
     # Constants first, then functions, in the order ruff's RUF022 expects.
     public = [
-        "ALPHA1", "ALPHA2", "CERTIFICATE_SHA256", "DOMAIN", "EPS", "FORM", "INPUT_GAIN", "INPUT_NAMES",
+        "ALPHA1", "ALPHA2", "CERTIFICATE_SHA256", "COST_Q", "DOMAIN", "EPS", "FORM", "INPUT_GAIN", "INPUT_NAMES",
         "LAMBDA", "NINPUTS", "NSTATES", "RATE_CONVENTION", "SOSCCM_VERSION", "STATE_NAMES",
         "VERIFIED", "A", "B", "Bw", "M", "W", "W_and_dW_dx", "W_rho_B", "dM_dx", "dW_dx",
         "f", "in_domain", "plan", "rho",
@@ -658,6 +665,7 @@ def generate_metric_module(
         ("ALPHA2", _optional_float(cert.alpha2, "metric.alpha2")),
         ("DOMAIN", _plain_domain(cert.domain)),
         ("INPUT_GAIN", _input_gain(cert)),
+        ("COST_Q", _cost_q(cert)),
         ("RATE_CONVENTION", "dV/dt <= -2*LAMBDA*V, V = dx' M(x) dx"),
         ("CERTIFICATE_SHA256", cert.sha256),
         ("VERIFIED", verified),

@@ -6,6 +6,7 @@ import sympy as sp
 
 from sosccm.ccm import System, synthesize
 from sosccm.codegen import load_metric_module, write_metric_module
+from sosccm.report import contraction_margin
 from sosccm.runtime import CCMController
 
 
@@ -33,3 +34,14 @@ def test_guaranteed_cost_module_gives_the_lqr_gain(tmp_path):
     P = sla.solve_continuous_are(A, B, Q, R)
     lqr = u_ref - np.linalg.inv(R) @ B.T @ P @ (x - x_ref)
     assert np.allclose(u, lqr, rtol=1e-2)
+    # The report's margin is the certified guaranteed-cost matrix (with
+    # COST_Q exported), not the contraction matrix of a rho = 2 metric.
+    assert np.array_equal(metric.COST_Q, Q)
+    W = metric.W(x)
+    certified = np.block(
+        [[-W @ A.T - A @ W + B @ np.linalg.inv(R) @ B.T, W], [W, np.linalg.inv(Q)]]
+    )
+    points = rng.uniform(-1, 1, size=(5, 2))
+    margin = contraction_margin(metric, points)
+    np.testing.assert_allclose(margin, -np.linalg.eigvalsh(certified)[0], rtol=1e-9)
+    assert np.all(margin <= -metric.EPS * (1 - 1e-9))
