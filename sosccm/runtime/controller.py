@@ -129,7 +129,7 @@ class CCMController:
         error against 41 nodes was about 2e-3 with 5 nodes, 4e-5 with 7,
         1e-6 with 9 and 3e-8 with 11, and the step time hardly changes with
         the count (it is dominated by per-call overhead: 7 nodes save about
-        2 us of 48). An odd count keeps the midpoint among the nodes.
+        1 us of 46). An odd count keeps the midpoint among the nodes.
     max_iter : int, optional
         Geodesic iterations per control step. With ``max_iter=1`` (and
         `warm_start`) the path is carried from step to step and corrected
