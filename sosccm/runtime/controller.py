@@ -374,18 +374,17 @@ class CCMController:
     def _line_control(self, x, x_ref, u_ref, inside, start) -> np.ndarray | None:
         """The line mode's common case, with the fewest calls.
 
-        The arithmetic of :meth:`_line` and :meth:`_path_integral` for a
-        module with the fused ``W_rho_B`` and a domain whose segment test
-        is cheap. Returns None, without side effects,
-        when the step needs the general path of :meth:`control` (another
-        case, or a failure on the line).
+        For a module with the fused ``W_rho_B`` and a domain whose segment
+        test is cheap. Returns None, without side effects, when the step
+        needs the general path of :meth:`control` (another case, or a
+        failure on the line).
         """
         if inside is None or self._fused is None:
             return None
         points, v, energy, integral = self._line(x, x_ref, inside)
         if v is None:
             return None
-        u = u_ref - (integral if self._gain is None else self._gain.dot(integral))
+        u = self._path_integral("line", points, v, u_ref, integral)
         if not math.isfinite(sum(u.tolist())):
             return None
         if not inside:
@@ -478,33 +477,29 @@ class CCMController:
         return points, v, energy, integral
 
     def _path_integral(self, path, points, v, u_ref, integral=None) -> np.ndarray:
-        """``u_ref - 1/2 sum_i w_i rho_i B_i' v_i`` with the weights of the path's nodes.
+        """``u_ref - G 1/2 sum_i w_i rho_i B_i' v_i`` with the weights of the path's nodes.
 
-        `integral` is the sum from :meth:`_line` when already evaluated.
+        ``G`` is the identity, or the module's ``INPUT_GAIN = R^-1`` for a
+        guaranteed-cost metric (``delta_u = -R^-1 B' M delta_x``: the path
+        integral with ``rho = 2``, premultiplied by ``R^-1``). `integral` is
+        the sum from :meth:`_line` when already evaluated.
         """
-        if integral is not None:
-            return u_ref - integral
-        rho = self.metric.rho(points)
-        half = self._weights_half if path == "geodesic" else self._line_w_half
-        wrho = half * rho
-        if self.constant_B:
-            return u_ref - wrho.dot(v).dot(self._B0)
-        weighted = v * wrho[:, None]
-        return u_ref - weighted.reshape(-1).dot(
-            np.reshape(self.metric.B(points), (-1, self.ninputs))
-        )
+        if integral is None:
+            half = self._weights_half if path == "geodesic" else self._line_w_half
+            wrho = half * self.metric.rho(points)
+            if self.constant_B:
+                integral = wrho.dot(v).dot(self._B0)
+            else:
+                B = np.reshape(self.metric.B(points), (-1, self.ninputs))
+                integral = (v * wrho[:, None]).reshape(-1).dot(B)
+        return u_ref - (integral if self._gain is None else self._gain.dot(integral))
 
     def _feedback(self, path, x, x_ref, u_ref, points, v, energy, integral=None) -> np.ndarray:
         if path == "none":
             return u_ref
         if self.mode == "min_norm":
             return self._min_norm(x, x_ref, u_ref, v, energy)
-        u = self._path_integral(path, points, v, u_ref, integral)
-        if self._gain is not None:
-            # Guaranteed cost: delta_u = -R^-1 B' M delta_x, i.e. the rho = 2
-            # path integral premultiplied by the module's INPUT_GAIN = R^-1.
-            u = u_ref + self._gain.dot(u - u_ref)
-        return u
+        return self._path_integral(path, points, v, u_ref, integral)
 
     def _endpoint_terms(self, x, x_ref, u_ref, v):
         """``r0 = dE/dt`` at ``u = u_ref`` and ``a`` with ``dE/dt = r0 + a' (u - u_ref)``."""
