@@ -106,9 +106,9 @@ def emit_plans(entries: Sequence[PlanEntry]) -> list[str]:
         '    """',
         "    if name not in _PLANS:",
         '        raise ValueError(f"plan: no batch function {name!r}; one of {sorted(_PLANS)}")',
-        "    if not isinstance(count, int) or isinstance(count, bool) or count < 1:",
+        "    if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:",
         '        raise ValueError(f"plan: count must be a positive integer, found {count!r}")',
-        "    return _planned(*_PLANS[name], count)",
+        "    return _planned(*_PLANS[name], int(count))",
         "",
         "",
     ]

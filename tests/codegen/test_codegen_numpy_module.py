@@ -249,9 +249,10 @@ def test_plan_bad_input(modules):
     doc, mod, _ = modules["three_state_rho"]
     with pytest.raises(ValueError, match="no batch function 'M'"):
         mod.plan("M", 3)
-    for count in (0, -1, 2.0, True):
+    for count in (0, -1, 2.0, True, np.int64(0), "3"):
         with pytest.raises(ValueError, match="positive integer"):
             mod.plan("W", count)
+    assert mod.plan("W", np.int64(3))(_points(doc, 3)).shape == (3, 3, 3)
     evaluate = mod.plan("W", 3)
     for bad in (_points(doc, 4), _points(doc, 3)[:, :2], _points(doc, 1)[0]):
         with pytest.raises(ValueError, match="this plan takes"):
