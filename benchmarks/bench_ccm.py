@@ -34,6 +34,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
 
 from sosccm import Box
@@ -49,6 +50,17 @@ def ccm3(box: bool) -> System:
     f = [-x1 + x3, x1**2 - x2 - 2 * x1 * x3 + x3, -x2]
     domain = Box(states, [-2] * 3, [2] * 3) if box else None
     return System(states, [u], f, [[0], [0], [1]], domain=domain, name="ccm3")
+
+
+LQ_COST = (np.diag([1.0, 2.0]), np.array([[0.5]]))
+
+
+def lq_system() -> System:
+    """A random stable-or-not 2-state LTI system (seed 3), as in the proofs-at-optimum tests."""
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2, 2)), rng.normal(size=(2, 1))
+    xs = sp.symbols("p q")
+    return System(xs, ["u"], list(sp.Matrix(a) * sp.Matrix(xs)), b, name="lq")
 
 
 def ccm3_integrator(box: bool) -> System:
@@ -113,6 +125,21 @@ CASES = (
         repeats=1,
     ),
     Case(
+        "ccm3-box-4-cond-m2",
+        "ccm3 box [-2,2]^3, W deg 4, objective condition, multipliers deg 2",
+        lambda: ccm3(True),
+        {"degree": 4, "objective": "condition", "multiplier_degree": 2},
+        repeats=1,
+    ),
+    Case(
+        "lq-cost",
+        "LTI 2 states, guaranteed cost (Riccati)",
+        lq_system,
+        {"degree": 0, "objective": "guaranteed_cost", "cost": LQ_COST, "eps": 1e-7},
+        repeats=3,
+        quick=True,
+    ),
+    Case(
         "ccm3-box-6",
         "ccm3 box [-2,2]^3, W deg 6, max_condition 100",
         lambda: ccm3(True),
@@ -153,7 +180,9 @@ def measure(system: System, repeats: int, **options) -> dict:
     dict
         ``states``, ``degree``, ``variables``, ``gram_blocks``,
         ``equality_rows``, ``build``, ``solve``, ``verify`` (seconds or
-        None), ``total``, ``status`` and ``repeats``.
+        None), ``total``, ``status``, ``repeats`` and, for an optimising
+        objective, ``optimum`` (the float optimum, the certified value and
+        their relative gap: the price of the proof).
     """
     options = {"rho_degree": 2, "lam": 0.5, "verify": True, **options}
     times: dict[str, list[float]] = {"build": [], "solve": [], "verify": [], "total": []}
@@ -176,6 +205,7 @@ def measure(system: System, repeats: int, **options) -> dict:
         **{k: statistics.median(v) if v else None for k, v in times.items()},
         "status": "/".join(sorted(set(statuses))),
         "repeats": repeats,
+        "optimum": dict(result.optimum),
     }
 
 
@@ -195,6 +225,18 @@ def _seconds(value: float | None) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+def optimum_summary(optimum: dict) -> tuple[str, str, str]:
+    """Float optimum, certified value and relative gap (percent) as text, or dashes."""
+    if not optimum or optimum.get("certified_value") is None:
+        return "-", "-", "-"
+    gap = optimum.get("gap")
+    return (
+        f"{optimum['solver_value']:.6g}",
+        f"{optimum['certified_value']:.6g}",
+        "-" if gap is None else f"{100 * gap:.4f}",
+    )
+
+
 def run_cases(cases, repeats: int | None = None) -> list[dict]:
     """Measure `cases`; `repeats` overrides each case's own count."""
     rows = []
@@ -208,14 +250,16 @@ def print_table(rows: list[dict]) -> None:
     """Print `rows` of :func:`run_cases` as a markdown table."""
     print(
         "| problem | states | deg W | variables | Gram blocks | equality rows "
-        "| build (s) | solve (s) | verify (s) | status | runs |"
+        "| build (s) | solve (s) | verify (s) | float optimum | certified | gap % | status | runs |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
+        solver_value, certified, gap = optimum_summary(r.get("optimum", {}))
         print(
             f"| {r['label']} | {r['states']} | {r['degree']} | {r['variables']} "
             f"| {gram_summary(r['gram_blocks'])} | {r['equality_rows']} | {_seconds(r['build'])} "
-            f"| {_seconds(r['solve'])} | {_seconds(r['verify'])} | {r['status']} | {r['repeats']} |",
+            f"| {_seconds(r['solve'])} | {_seconds(r['verify'])} | {solver_value} | {certified} "
+            f"| {gap} | {r['status']} | {r['repeats']} |",
             flush=True,
         )
 

@@ -109,13 +109,17 @@ def _pendulum():
     return f, [th, w], _box("-2.5", "2.5", "-3", "3")
 
 
-def cost_rows(repeats: int) -> list[tuple[str, int, int, float, float]]:
-    """(system, degree, entries, synthesis median s, verification median s)."""
+def cost_rows(
+    repeats: int, systems: tuple[str, ...] = ("PVTOL", "pendulum")
+) -> list[tuple[str, int, int, float, float]]:
+    """(system, degree, entries, synthesis median s, verification median s) of `systems`."""
     rows = []
     for name, system, degrees in [
         ("PVTOL", _pvtol(), (4, 5, 6)),
         ("pendulum", _pendulum(), (5, 7)),
     ]:
+        if name not in systems:
+            continue
         f, symbols, box = system
         for degree in degrees:
             synth, verify = [], []

@@ -17,6 +17,13 @@ Groups (``--only`` takes a comma-separated list of them):
     Generated metric modules of the codegen fixtures: one call of
     ``W_and_dW_dx`` and of ``M`` for one state, and ``W_and_dW_dx`` for a
     batch of 10,000 states.
+``remainder``
+    Rigorous remainder enclosures of ``bench_remainder.py`` (PVTOL and the
+    pendulum at their fit degrees): fit + enclosure time in the build column,
+    the verifier's re-derivation in the verify column.
+``batch``
+    The Dask sweep and Monte-Carlo benchmarks of ``bench_batch.py`` (20-point
+    sweep without Dask and on 1 and 2 workers; closed loops per second).
 ``runtime``
     Control-step times of ``CCMController`` along a closed-loop run on the
     generated modules of ``bench_runtime.timing_cases`` (the 3- and 6-state
@@ -31,7 +38,8 @@ steps: thousands of calls). numpy's BLAS is limited to one thread (small
 matrices; see ``bench_runtime.py``).
 
 Run ``python benchmarks/run.py [--quick] [--only GROUP,...] [--repeats N]``.
-``--quick`` finishes in well under two minutes on a 2-core machine.
+``--quick`` finishes in well under two minutes on a 2-core machine; it
+leaves out ``batch`` unless ``--only`` names it.
 """
 
 from __future__ import annotations
@@ -59,7 +67,17 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT))
 
-GROUPS = ("sos-small", "sos", "ccm", "scaling", "verify", "codegen", "runtime")
+GROUPS = (
+    "sos-small",
+    "sos",
+    "ccm",
+    "scaling",
+    "verify",
+    "codegen",
+    "remainder",
+    "batch",
+    "runtime",
+)
 COLUMNS = (
     ("problem", 46, "<"),
     ("n", 2, ">"),
@@ -162,10 +180,48 @@ def group_ccm(quick: bool, repeats: int | None) -> list[dict]:
                 build=r["build"],
                 solve=r["solve"],
                 verify=r["verify"],
-                status=r["status"],
+                status=_with_gap(r["status"], r.get("optimum", {})),
             )
         )
     return out
+
+
+def _with_gap(status: str, optimum: dict) -> str:
+    """`status`, plus the price of the proof for an optimising objective."""
+    gap = optimum.get("gap") if optimum else None
+    if gap is None:
+        return status
+    return (
+        f"{status}, {optimum['quantity']} {optimum['certified_value']:.6g} (gap {100 * gap:.3g}%)"
+    )
+
+
+def group_remainder(quick: bool, repeats: int) -> list[dict]:
+    """bench_remainder: fit + rigorous enclosure (build) and its re-derivation (verify)."""
+    import bench_remainder
+
+    systems = ("pendulum",) if quick else ("PVTOL", "pendulum")
+    rows = []
+    for name, degree, entries, synth, verify in bench_remainder.cost_rows(repeats, systems):
+        rows.append(
+            _row(
+                f"remainder: {name}, fit degree {degree}, {entries} entries",
+                deg=degree,
+                build=synth,
+                verify=verify,
+                status="proved",
+            )
+        )
+    return rows
+
+
+def group_batch(quick: bool, repeats: int) -> list[dict]:
+    """bench_batch: sweeps and Monte-Carlo on Dask (seconds in the solve column)."""
+    import bench_batch
+
+    rows = bench_batch.measure_sweeps(repeats, 6 if quick else 20)
+    rows += bench_batch.measure_montecarlo(repeats, 8 if quick else 48)
+    return [_row(f"batch: {label}", solve=seconds, status=note) for label, seconds, note in rows]
 
 
 def group_scaling(quick: bool, repeats: int) -> list[dict]:
@@ -321,6 +377,10 @@ def run_groups(groups, quick: bool, repeats: int | None) -> list[dict]:
             rows += group_verify(quick, repeats or (1 if quick else 5))
         elif group == "codegen":
             rows += group_codegen(quick)
+        elif group == "remainder":
+            rows += group_remainder(quick, repeats or (1 if quick else 3))
+        elif group == "batch":
+            rows += group_batch(quick, repeats or (1 if quick else 3))
         elif group == "runtime":
             rows += group_runtime(quick)
         print(f"# {group}: {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
@@ -383,7 +443,16 @@ def main(argv=None) -> None:
     parser.add_argument("--only", default=None, help="comma-separated groups: " + ", ".join(GROUPS))
     parser.add_argument("--repeats", type=int, default=None, help="synthesis runs per problem")
     args = parser.parse_args(argv)
-    groups = GROUPS if args.only is None else tuple(g.strip() for g in args.only.split(","))
+    if args.only is not None:
+        groups = tuple(g.strip() for g in args.only.split(","))
+    elif args.quick:
+        # Starting Dask clusters alone takes longer than the rest of --quick.
+        groups = tuple(g for g in GROUPS if g != "batch")
+        print(
+            "# batch: not in --quick (it starts Dask clusters); use --only batch", file=sys.stderr
+        )
+    else:
+        groups = GROUPS
     unknown = sorted(set(groups) - set(GROUPS))
     if unknown:
         parser.error(f"unknown group(s) {', '.join(unknown)}; choose from {', '.join(GROUPS)}")

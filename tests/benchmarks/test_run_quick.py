@@ -97,6 +97,7 @@ def test_quick_run_covers_every_group():
             "scaling (dimension):": 2,
             "verify:": 2,
             "codegen:": 4,
+            "remainder:": 2,
             "runtime:": 6,
         },
     )
