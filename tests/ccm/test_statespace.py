@@ -106,7 +106,13 @@ def closed_loop(tmp_path_factory):
     assert result.verified, result.message
     path = write_metric_module(result.certificate, tmp_path_factory.mktemp("cart"))
     metric = load_metric_module(path)
-    timepts = np.linspace(0.0, 4.0, 201)
+    # The loop is sampled (zero-order hold), so the step must resolve the
+    # fastest closed-loop pole of u = -rho/2 B' W^-1 x: the synthesis is free
+    # to pick a large constant rho (hundreds), which makes a fixed 0.02 s step
+    # unstable. h |s_max| <= 0.5 keeps the sampled loop stable and converged by 8 s.
+    W, rho = metric.W(np.zeros(2)), float(metric.rho(np.zeros(2)))
+    fastest = np.abs(np.linalg.eigvals(A_DI - 0.5 * rho * B_DI @ B_DI.T @ np.linalg.inv(W))).max()
+    timepts = np.linspace(0.0, 8.0, max(401, int(np.ceil(8.0 * fastest / 0.5)) + 1))
     zeros = (np.zeros((timepts.size, 2)), np.zeros((timepts.size, 1)))
     ctrl = CCMController(metric, "line")
     res = simulate_tracking(metric, ctrl, zeros, [1.0, -0.5], timepts, substeps=4)
