@@ -244,6 +244,22 @@ class System:
             For a discrete-time system, an object that is neither a
             StateSpace nor matrices, or a label that is not a Python
             identifier.
+
+        Notes
+        -----
+        The entries are read as floats, and the certificate holds each one
+        as the exact rational value of that IEEE double: ``0.1`` becomes
+        ``3602879701896397 / 2**55``. The proof is about the system as
+        stored in floating point, which differs from the decimal ``0.1`` by
+        at most half a unit in the last place; no rounding happens after
+        that.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> lti = System.from_statespace(np.array([[0.0, 1.0], [-0.1, 0.0]]), [[0.0], [1.0]])
+        >>> lti.states, lti.inputs
+        (('x1', 'x2'), ('u',))
         """
         where = "System.from_statespace"
         if B is None:

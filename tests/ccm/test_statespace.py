@@ -162,3 +162,14 @@ def test_time_response_without_control_is_a_clear_import_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "control", None)  # as if not installed
     with pytest.raises(ImportError, match=r"pip install 'sosccm\[control\]'"):
         res.to_time_response()
+
+
+def test_float_entries_are_certified_as_their_exact_binary_values():
+    from fractions import Fraction
+
+    from sosccm.poly import to_exact
+
+    system = System.from_statespace(np.array([[0.0, 1.0], [-0.1, 0.0]]), B_DI)
+    exact = to_exact(system.f[1], system.states)
+    assert exact.coefficients == (Fraction(-0.1),)  # the double, not the decimal
+    assert Fraction(-0.1) == Fraction(-3602879701896397, 2**55) != Fraction(-1, 10)
