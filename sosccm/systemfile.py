@@ -63,6 +63,10 @@ from sosccm.limits import (
 from sosccm.sos.solvers import SettingError, solver_class
 
 __all__ = [
+    "MEMORY_SIZE_RE",
+    "MEMORY_UNITS",
+    "METRIC_KEYS",
+    "SECTION_KEYS",
     "SystemFileError",
     "SimulationSpec",
     "SystemSpec",
@@ -451,19 +455,8 @@ def _yaml_problem(exc: yaml.YAMLError) -> str:
 # Validation
 
 
-_TOP_REQUIRED = ("name", "states", "dynamics")
-_TOP_OPTIONAL = (
-    "description",
-    "inputs",
-    "input_matrix",
-    "disturbance_matrix",
-    "domain",
-    "metric",
-    "solver",
-    "simulation",
-)
 # metric keys -> CCMOptions fields (the rate is "lambda" in files, a Python keyword).
-_METRIC_KEYS = {
+METRIC_KEYS = {
     "degree": "degree",
     "depends_on": "depends_on",
     "form": "form",
@@ -478,6 +471,31 @@ _METRIC_KEYS = {
     "cost_objective": "cost_objective",
     "multiplier_degree": "multiplier_degree",
     "extensions": "extensions",
+}
+#: The keys of each mapping of a system file: key path -> (required, optional).
+#: The parser checks every mapping against this table, and ``sosccm schema``
+#: (:mod:`sosccm.cli.schema`) publishes it, so the two cannot disagree. Keys
+#: that depend on the file (the states under ``dynamics``, a solver's
+#: settings, a domain kind's keys) are checked by their own readers.
+SECTION_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "": (
+        ("name", "states", "dynamics"),
+        (
+            "description",
+            "inputs",
+            "input_matrix",
+            "disturbance_matrix",
+            "domain",
+            "metric",
+            "solver",
+            "simulation",
+        ),
+    ),
+    "metric": ((), tuple(METRIC_KEYS)),
+    "metric.lambda": (("maximize", "upper"), ("tol", "lower")),
+    "metric.cost": (("Q", "R"), ()),
+    "solver": ((), ("name", "memory_budget")),
+    "simulation": (("x0",), ("horizon", "dt")),
 }
 
 
@@ -494,8 +512,9 @@ def _option_key_path(key: str) -> str:
     return "solver.memory_budget" if key == "memory_budget" else f"metric.{key}"
 
 
-_MEMORY_UNITS = {"KiB": 2.0**10, "MiB": 2.0**20, "GiB": 2.0**30, "TiB": 2.0**40}
-_MEMORY_SIZE = re.compile(r"(\d{1,6}(?:\.\d{1,6})?)\s?(KiB|MiB|GiB|TiB)", re.ASCII)
+#: Units of ``solver.memory_budget`` given as text (``"8 GiB"``), in bytes.
+MEMORY_UNITS = {"KiB": 2.0**10, "MiB": 2.0**20, "GiB": 2.0**30, "TiB": 2.0**40}
+MEMORY_SIZE_RE = re.compile(r"(\d{1,6}(?:\.\d{1,6})?)\s?(KiB|MiB|GiB|TiB)", re.ASCII)
 
 
 def _kind(value: object) -> str:
@@ -740,7 +759,7 @@ class _Parser:
             raise self.error(
                 "", f"the top level must be a mapping (name, states, ...), got {_kind(data)}"
             )
-        self.keys(data, "", _TOP_REQUIRED, _TOP_OPTIONAL)
+        self.keys(data, "", *SECTION_KEYS[""])
 
         name = data["name"]
         if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
@@ -874,14 +893,14 @@ class _Parser:
     def metric(self, value: object, system: System, solver: SolverSpec) -> CCMOptions:
         """Read ``metric`` (and the solver) into CCMOptions, validated by CCMOptions itself."""
         data = self.mapping({} if value is None else value, "metric")
-        self.keys(data, "metric", (), tuple(_METRIC_KEYS))
-        kwargs: dict[str, Any] = {_METRIC_KEYS[k]: v for k, v in data.items()}
+        self.keys(data, "metric", *SECTION_KEYS["metric"])
+        kwargs: dict[str, Any] = {METRIC_KEYS[k]: v for k, v in data.items()}
         if isinstance(data.get("lambda"), Mapping):
             kwargs.pop("lam")
             kwargs["lam_search"] = self.rate_search(data["lambda"])
         if "cost" in data:
             cost = self.mapping(data["cost"], "metric.cost")
-            self.keys(cost, "metric.cost", ("Q", "R"))
+            self.keys(cost, "metric.cost", *SECTION_KEYS["metric.cost"])
             kwargs["cost"] = (cost["Q"], cost["R"])
         options = CCMOptions(
             solver=solver.name,
@@ -897,7 +916,7 @@ class _Parser:
 
     def rate_search(self, value: Mapping[Any, Any]) -> LambdaSearch:
         where = "metric.lambda"
-        self.keys(value, where, ("maximize", "upper"), ("tol", "lower"))
+        self.keys(value, where, *SECTION_KEYS[where])
         if value["maximize"] is not True:
             raise self.error(
                 f"{where}.maximize", "must be true (for a fixed rate write lambda: <number>)"
@@ -931,7 +950,7 @@ class _Parser:
         if "memory_budget" in data:
             budget = self.memory_size(data["memory_budget"], "solver.memory_budget")
         for key, setting in data.items():
-            if key in ("name", "memory_budget"):
+            if key in SECTION_KEYS["solver"][1]:
                 continue
             where = _join("solver", key)
             if not isinstance(key, str):
@@ -950,13 +969,13 @@ class _Parser:
     def memory_size(self, value: object, where: str) -> float:
         """Bytes: a number, or a string ``<number> <unit>`` with unit KiB, MiB, GiB or TiB."""
         if isinstance(value, str):
-            match = _MEMORY_SIZE.fullmatch(value.strip())
+            match = MEMORY_SIZE_RE.fullmatch(value.strip())
             if match is None:
                 raise self.error(
                     where, f"expected bytes or a size such as '8 GiB', got {_short(repr(value))}"
                 )
             number, unit = match.groups()
-            value = float(number) * _MEMORY_UNITS[unit]
+            value = float(number) * MEMORY_UNITS[unit]
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(where, f"expected bytes or a size such as '8 GiB', got {_kind(value)}")
         # Bytes are large numbers: CCMOptions bounds them (sosccm.limits), not MAX_MAGNITUDE.
@@ -977,7 +996,7 @@ class _Parser:
         self, value: object, states: Mapping[str, sympy.Symbol], domain: Domain
     ) -> SimulationSpec:
         data = self.mapping(value, "simulation")
-        self.keys(data, "simulation", ("x0",), ("horizon", "dt"))
+        self.keys(data, "simulation", *SECTION_KEYS["simulation"])
         n = len(states)
         points = self.list(data["x0"], "simulation.x0")
         if not points:

@@ -20,6 +20,7 @@ from sosccm.errors import SOSCCMError
 from ._io import Progress
 from .batch import add_batch_parsers
 from .commands import UsageError, export, simulate, synth, verify
+from .schema import schema
 
 __all__ = ["main", "build_parser"]
 
@@ -171,6 +172,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _common(p, argparse.SUPPRESS)
     p.set_defaults(handler=export)
+
+    p = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of a system file",
+        description="Print the JSON Schema (draft 2020-12) of a system file, generated from "
+        "the validator, for editor completion (docs/system-file.md).",
+    )
+    p.set_defaults(handler=schema)
     add_batch_parsers(sub, lambda p: _common(p, argparse.SUPPRESS))
     return parser
 
