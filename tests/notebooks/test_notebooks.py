@@ -1,14 +1,20 @@
-"""The notebooks run top to bottom, draw their plots, and are stored stripped.
+"""The notebooks run top to bottom, draw their plots, and are stored executed.
 
 Each notebook is executed with nbclient on a kernel that runs the current
 interpreter (a kernelspec written to a temporary ``JUPYTER_PATH``), so the
 test does not depend on which ``python`` a pre-installed ``python3``
 kernelspec would start. Plots are saved by the notebooks to
 ``$SOSCCM_NOTEBOOK_OUTPUT`` and shown inline, and both are checked.
+
+The notebooks are stored *with* their outputs, so that they read on GitHub
+with the plots: ``python notebooks/execute.py`` regenerates them. The
+stored copies must hold every code cell's output (no cell left unrun, no
+error), the plots as PNG, and stay small.
 """
 
 from __future__ import annotations
 
+import base64
 import json
 import sys
 from pathlib import Path
@@ -46,13 +52,30 @@ def test_every_notebook_is_listed():
     assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")) == sorted(PLOTS)
 
 
+#: Largest stored notebook and stored PNG (outputs at modest dpi; see notebooks/execute.py).
+MAX_NOTEBOOK_BYTES = 250_000
+MAX_PNG_BYTES = 150_000
+
+
 @pytest.mark.parametrize("name", sorted(PLOTS))
-def test_notebook_is_stored_without_outputs(name):
-    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+def test_notebook_is_stored_executed_with_its_plots(name):
+    path = NOTEBOOKS / name
+    nb = nbformat.read(path, as_version=4)
     nbformat.validate(nb)
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            assert cell.outputs == [] and cell.execution_count is None, "strip the outputs"
+    assert path.stat().st_size <= MAX_NOTEBOOK_BYTES
+    code = [cell for cell in nb.cells if cell.cell_type == "code"]
+    counts = [cell.execution_count for cell in code]
+    regenerate = "run python notebooks/execute.py"
+    assert counts == list(range(1, len(code) + 1)), f"not run top to bottom: {regenerate}"
+    outputs = [out for cell in code for out in cell.outputs]
+    assert not [out for out in outputs if out.output_type == "error"], regenerate
+    pngs = [out.data["image/png"] for out in outputs if "image/png" in out.get("data", {})]
+    assert len(pngs) == len(PLOTS[name]), f"the stored plots are missing: {regenerate}"
+    for png in pngs:
+        raw = base64.b64decode(png)
+        assert raw[:8] == b"\x89PNG\r\n\x1a\n" and 1000 < len(raw) <= MAX_PNG_BYTES
+    assert nb.metadata["kernelspec"]["name"] == "python3"
+    assert all("execution" not in cell.metadata for cell in code), "timings are not stored"
 
 
 @pytest.mark.parametrize("name", sorted(PLOTS))
