@@ -535,6 +535,14 @@ def _maximize(system: System, opts: CCMOptions, progress: Progress | None) -> CC
             start = time.perf_counter()
             ccm = reduced_program(system, dataclasses.replace(opts, lam=lam))  # [scale hook]
             build = time.perf_counter() - start
+        elif ccm.backed_off:
+            # The back-off of an optimising step bounds the objective by that
+            # step's optimum and maximises the Gram margin instead: kept, it
+            # would judge the next rate against the last one's optimum (a
+            # rate needing a larger alpha2 would read as infeasible).
+            start = time.perf_counter()
+            ccm = CCMProgram(system, dataclasses.replace(opts, lam=lam))
+            build = time.perf_counter() - start
         else:
             ccm.set_rate(lam)
         result, _, _ = _solve(ccm, {"build": build})
