@@ -126,3 +126,9 @@ def test_the_published_schema_is_the_generated_one():
 def test_the_command_prints_the_schema(capsys):
     assert main(["schema"]) == 0
     assert json.loads(capsys.readouterr().out) == system_file_schema()
+
+
+def test_the_command_has_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["schema", "--help"])
+    assert exc.value.code == 0 and "JSON Schema" in capsys.readouterr().out
