@@ -53,8 +53,13 @@ def test_blocks_are_found_with_their_options():
     ]
 
 
-def _run_document(doc: str, tmp_path: Path, capsys) -> None:
-    text = (ROOT / doc).read_text(encoding="utf-8")
+def _run_document(doc: str, tmp_path: Path, capsys) -> list[str]:
+    return _run_text((ROOT / doc).read_text(encoding="utf-8"), doc, capsys)
+
+
+def _run_text(text: str, doc: str, capsys) -> list[str]:
+    """Run the blocks of `text`; return the reasons of the blocks left out (also printed)."""
+    left_out = []
     found = [b for b in blocks(text) if b[0] in ("python", "bash")]
     assert any(b[0] == "python" for b in found), f"{doc} has no python examples"
     from sosccm.cli import main
@@ -63,8 +68,9 @@ def _run_document(doc: str, tmp_path: Path, capsys) -> None:
     for language, options, code, line in found:
         needed = options.get("requires")
         if needed and importlib.util.find_spec(needed) is None:
+            left_out.append(f"{doc}:{line}: block left out: {needed} is not installed")
             with capsys.disabled():
-                print(f"\n{doc}:{line}: block left out: {needed} is not installed")
+                print("\n" + left_out[-1])
             continue
         where = f"{doc}:{line}"
         if language == "python":
@@ -74,6 +80,17 @@ def _run_document(doc: str, tmp_path: Path, capsys) -> None:
             if command.startswith("sosccm "):
                 status = main(shlex.split(command)[1:])
                 assert status == 0, f"{where}: {command!r} exited {status}"
+    return left_out
+
+
+def test_a_block_needing_a_missing_module_is_left_out_with_a_reason(capsys):
+    text = (
+        "```python\nvalue = 1\n```\n"
+        "```python requires=no_such_module_sosccm\nraise AssertionError\n```\n"
+        "```bash\npip install nothing\n```\n"
+    )
+    left_out = _run_text(text, "doc.md", capsys)
+    assert left_out == ["doc.md:4: block left out: no_such_module_sosccm is not installed"]
 
 
 @pytest.mark.parametrize("doc", DOCS)
