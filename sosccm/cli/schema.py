@@ -131,7 +131,11 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
         "description": "degree of the S-procedure multipliers (even), or auto",
     },
     "metric.extensions": _extensions,
-    "solver.name": lambda: {"enum": sorted(REGISTRY), "default": "clarabel"},
+    "solver.name": lambda: {
+        "enum": sorted(REGISTRY),
+        "default": "clarabel",
+        "description": "a registered solver (sosccm also reads the name in any case)",
+    },
     "solver.memory_budget": lambda: {
         "description": "bytes one solve may take, e.g. 8e9 or '8 GiB'",
         "anyOf": [
