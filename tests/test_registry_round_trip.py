@@ -53,7 +53,20 @@ FORMS = {
     ),
 }
 # extension -> (system, options).
-EXTENSIONS: dict = {}
+EXTENSIONS: dict = {
+    "tube": lambda: (
+        System(
+            [X1, X2],
+            ["u"],
+            CUBIC,
+            [[0], [1]],
+            Bw=[[0], [1]],
+            domain=Box([X1, X2], [-1, -1], [1, 1]),
+            name="rt",
+        ),
+        {"degree": 2, "extensions": {"tube": {}}},
+    ),
+}
 
 
 def test_every_kind_has_a_case():

@@ -12,6 +12,7 @@ from fractions import Fraction
 import numpy as np
 
 from ..certificate.domains import Everywhere
+from ..certificate.extensions import extension as certificate_extension
 from ..certificate.forms import form as certificate_form
 from ..certificate.model import Certificate, ExactPolynomial, GramData, SOSConstraintData
 from ..poly import PolyMatrix, to_exact
@@ -42,26 +43,37 @@ def build_certificate(ccm, sol, result) -> Certificate:
     n = len(states)
     schema = certificate_form(ccm.options.form)
     claims = _Claims(result)
+    # The extensions' fields first: they may re-solve their own conditions.
+    extensions = {ext.name: ext.fields(ccm, sol) for ext in ccm.extensions}
+    imposed = {c for ext in ccm.extensions for c in ccm.extension_conditions[ext.name]}
+    owners = {c: ext for ext in ccm.extensions for c in ext.certificate_conditions(ccm)}
+    items = [(name, c, sol) for name, c in ccm.constraints.items() if name not in imposed]
+    items += [(name, *ext.certificate_data(ccm, name, sol)) for name, ext in owners.items()]
     constraints = []
-    for name, c in ccm.constraints.items():
+    for name, c, csol in items:
         variables = tuple(c.certified.variables)
         # The main condition's congruence comes from the form (for B-perp,
-        # exact rationals); the metric bounds use H^-1.
+        # exact rationals); the metric bounds use H^-1; an extension's
+        # conditions, the extension's.
+        margin = schema.margin(name, claims)
         if name == ccm.form.condition:
             T = ccm.form.certificate_congruence(ccm)
+        elif name in owners:
+            T = owners[name].congruence(ccm, name)
+            margin = certificate_extension(owners[name].name).margin(name, claims)
         else:
             T = np.diag(1.0 / ccm.halfwidth).tolist()
         constraints.append(
             SOSConstraintData(
                 name=name,
                 condition=name,
-                margin=schema.margin(name, claims),
+                margin=margin,
                 congruence=tuple(map(tuple, T)),
                 variables=variables,
-                sos=_gram(sol.gram(c)),
-                multipliers=tuple((i, _gram(g)) for i, g in sol.multiplier_grams(c)),
+                sos=_gram(csol.gram(c)),
+                multipliers=tuple((i, _gram(g)) for i, g in csol.multiplier_grams(c)),
                 equality_multipliers=tuple(
-                    (j, to_exact(t.assign(sol.x), variables)) for j, t in c.equality_multipliers
+                    (j, to_exact(t.assign(csol.x), variables)) for j, t in c.equality_multipliers
                 ),
             )
         )
@@ -90,7 +102,7 @@ def build_certificate(ccm, sol, result) -> Certificate:
         form=ccm.options.form,
         W=W,
         fields=ccm.form.fields(ccm, rho),
-        extensions={ext.name: ext.fields(ccm, sol) for ext in ccm.extensions},
+        extensions=extensions,
         lam=result.lam,
         eps=result.eps,
         alpha1=result.alpha1,

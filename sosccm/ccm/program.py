@@ -83,6 +83,7 @@ class CCMProgram:
         self.form = synthesis_form(options.form)
         self.objective = objective_kind(options.objective)
         self.extensions = [synthesis_extension(name) for name in options.extensions]
+        self.extension_vars: dict[str, dict] = {}  # each extension's decision variables
         self._scale()
         self.program = SOSProgram(system.states)
         self.margin = options.eps  # of the form's condition; extensions may add to it
@@ -180,8 +181,13 @@ class CCMProgram:
         self.impose(self.W - self.I_h * self.alpha1, "metric_lower")
         if self.alpha2 is not None:
             self.impose(self.I_h * self.alpha2 - self.W, "metric_upper")
+        self.extension_conditions: dict[str, tuple[str, ...]] = {}
         for ext in self.extensions:
+            before = set(self.constraints)
             ext.impose(self)
+            self.extension_conditions[ext.name] = tuple(
+                c for c in self.constraints if c not in before
+            )
 
     def impose(self, G: PolyMatrix, name: str) -> SOSConstraint:
         """Constrain ``G`` PSD on the scaled domain (with multipliers), as condition `name`."""
@@ -230,7 +236,8 @@ class CCMProgram:
 
         The form's main condition (``L' (-C) L - eps T' T`` for a contraction
         form), ``metric_lower``: ``W - alpha1 H^-2`` and, on bounded
-        problems when ``alpha2`` is given, ``metric_upper``: ``alpha2 H^-2 - W``.
+        problems when ``alpha2`` is given, ``metric_upper``: ``alpha2 H^-2 - W``;
+        and each extension's (:meth:`SynthesisExtension.analysis_matrices`).
         """
         out = {
             self.form.condition: self.form.matrix(self, W, rho),
@@ -238,6 +245,8 @@ class CCMProgram:
         }
         if self.bounded and alpha2 is not None:
             out["metric_upper"] = self.I_h * alpha2 - W
+        for ext in self.extensions:
+            out.update(ext.analysis_matrices(self, W, rho))
         return out
 
     def _exact_analysis(self, layout: Layout, structural: bool):

@@ -369,6 +369,9 @@ def _price(ccm: CCMProgram, result: CCMResult, optimum: float, slack: float) -> 
 
 
 def _certified_quantity(ccm: CCMProgram, result: CCMResult) -> tuple[str, float]:
+    own = ccm.objective.certified_quantity(ccm, result)
+    if own is not None:
+        return own
     if ccm.options.objective == "condition":
         return "condition", result.alpha2 / result.alpha1
     if ccm.options.cost_objective == "min_eigenvalue":

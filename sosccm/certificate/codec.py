@@ -106,7 +106,9 @@ def _constraint_from_json(
         raise CertificateError(f"{where}.name: expected a string")
     condition = require(data, "condition", where)
     by_extension = {
-        c: extension(name) for name in exts for c in extension(name).conditions(exts[name])
+        c: (extension(name), exts[name])
+        for name in exts
+        for c in extension(name).conditions(exts[name])
     }
     known = (schema.condition, *METRIC_BOUNDS, *by_extension)
     if condition not in known:
@@ -116,7 +118,8 @@ def _constraint_from_json(
         )
     margin = parse_number(require(data, "margin", where), f"{where}.margin")
     if condition in by_extension:
-        rows = by_extension[condition].rows(condition, n, m)
+        owner, owner_fields = by_extension[condition]
+        rows = owner.rows_of(condition, n, m, owner_fields)
     else:
         rows = schema.rows(condition, n)
     cong = number_matrix(require(data, "congruence", where), f"{where}.congruence", rows)

@@ -365,7 +365,7 @@ class Certificate:
         for name, fields in self.extensions.items():
             ext = extension(name)
             if condition in ext.conditions(fields):
-                return ext.rows(condition, self.nstates, len(self.inputs))
+                return ext.rows_of(condition, self.nstates, len(self.inputs), fields)
         return form(self.form).rows(condition, self.nstates)
 
     def margin(self, condition: str) -> Fraction | None:

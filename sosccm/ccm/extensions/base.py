@@ -15,8 +15,10 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar
 
+import numpy as np
+
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from ...poly import Polynomial
+    from ...poly import PolyMatrix, Polynomial
     from ...sos.solution import SOSSolution
     from ..options import CCMOptions
     from ..program import CCMProgram
@@ -50,6 +52,36 @@ class SynthesisExtension(ABC):
     def extra_margin(self, program: CCMProgram) -> float | Polynomial:
         """What it adds to the margin of the form's condition (default 0)."""
         return 0.0
+
+    def analysis_matrices(
+        self, program: CCMProgram, W: PolyMatrix, rho: Polynomial | None
+    ) -> dict[str, PolyMatrix]:
+        """Its conditions' matrices for a symbolic (W_z, rho_z), for the exact analysis.
+
+        Its own scalars stand as numbers (their terms must not decide which
+        monomials the Gram bases reach). Default: none, so its conditions
+        get the plain Newton-polytope bases.
+        """
+        return {}
+
+    def congruence(self, program: CCMProgram, condition: str) -> list[list[float]]:
+        """The certificate's T of one of its conditions (default ``H^-1``)."""
+        return np.diag(1.0 / program.halfwidth).tolist()
+
+    def certificate_conditions(self, program: CCMProgram) -> tuple[str, ...]:
+        """The conditions the certificate gets for it (default: those it imposed)."""
+        return program.extension_conditions[self.name]
+
+    def certificate_data(
+        self, program: CCMProgram, condition: str, solution: SOSSolution
+    ) -> tuple[Any, SOSSolution]:
+        """The constraint and solution whose Gram data the certificate holds for `condition`.
+
+        Called after :meth:`fields`; default: the program's own. An
+        extension that re-solves its conditions (with the metric fixed, say)
+        returns that program's.
+        """
+        return program.constraints[condition], solution
 
     @abstractmethod
     def impose(self, program: CCMProgram) -> None:

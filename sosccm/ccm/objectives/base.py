@@ -64,6 +64,10 @@ class Objective(ABC):
             return opts.max_condition * opts.alpha1
         return program.program.new_scalar("alpha2")
 
+    def certified_quantity(self, program: CCMProgram, result: Any) -> tuple[str, float] | None:
+        """The optimised quantity's name and certified value (None: the search's default)."""
+        return None
+
     @abstractmethod
     def apply(self, program: CCMProgram) -> None:
         """Set the SOS program's objective (and ``program.primary``)."""

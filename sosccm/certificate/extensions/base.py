@@ -59,6 +59,10 @@ class Extension(ABC):
         """Rows of the matrix of one of its conditions."""
         return n
 
+    def rows_of(self, condition: str, n: int, m: int, fields: Mapping[str, Any]) -> int:
+        """Rows of one of its conditions given its fields (default: :meth:`rows`)."""
+        return self.rows(condition, n, m)
+
     def margin(self, condition: str, cert: Certificate) -> Fraction:
         """The margin one of its conditions must carry."""
         raise CertificateError(f"extensions.{self.name}: no condition {condition!r}")

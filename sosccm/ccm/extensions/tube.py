@@ -1,0 +1,245 @@
+"""Synthesis of extension ``tube``: disturbance gain, control bound and W-diagonal bounds.
+
+Decision scalars ``beta``, ``kappa`` and ``s_1..s_n`` (user coordinates),
+and, on the scaled domain (``x = c + H z``, ``W_z = H^-1 W_x H^-1``,
+``B_z = H^-1 B``, ``Bw_z = H^-1 Bw``):
+
+* ``tube_disturbance``: ``[[W_z, Bw_z], [Bw_z', beta I]] >= 0``, which is
+  ``T' [[W_x, Bw], [Bw', beta I]] T`` with ``T = blockdiag(H^-1, I)``;
+* ``tube_control``: ``[[W_z, rho B_z], [rho B_z', kappa I]] >= 0`` (same T);
+* ``tube_state_<i>``: ``(s_i - W_x,ii) / h_i^2 >= 0`` (``T = [[1 / h_i]]``).
+
+They are linear in (W, rho, beta, kappa, s). A tiny multiple of
+``beta + kappa + sum s_i`` joins the program's regulariser, so that every
+objective returns the bounds (nearly) tight for its metric; objective
+``tube`` minimises ``beta`` itself (:mod:`sosccm.ccm.objectives.tube`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ...certificate.extensions.tube import CONTROL, DISTURBANCE, STATE_PREFIX
+from ...errors import OptionError
+from ...poly import PolyMatrix, Polynomial, as_polynomial
+from ...sos import SOSProgram
+from .base import SynthesisExtension, register
+
+__all__ = ["TubeSynthesis", "ROUND_UP", "TIGHTEN_SLACK"]
+
+#: Relative slack added to the solver's beta, kappa, s_i in the certificate.
+ROUND_UP = 1e-9
+#: Relative slack of the re-solve with the metric fixed (room for the proof).
+TIGHTEN_SLACK = 1e-3
+#: Domain samples of the estimates that scale the re-solves.
+ESTIMATE_SAMPLES = 400
+
+
+def schur(W: PolyMatrix, C: PolyMatrix, corner: Polynomial) -> PolyMatrix:
+    """``[[W, C], [C', corner I]]`` as one polynomial matrix."""
+    n, k = W.shape[0], C.shape[1]
+    zero = Polynomial.zero(W.variables)
+    raw = [[zero] * (n + k) for _ in range(n + k)]
+    for i in range(n):
+        for j in range(n):
+            raw[i][j] = W.entries[i, j]
+        for j in range(k):
+            raw[i][n + j] = raw[n + j][i] = C.entries[i, j]
+    for j in range(k):
+        raw[n + j][n + j] = corner
+    return PolyMatrix(raw, W.variables)
+
+
+class TubeSynthesis(SynthesisExtension):
+    """The tube's decision variables and conditions (module docstring)."""
+
+    name = "tube"
+    forms = ("rho",)
+
+    def settings(self, value: Mapping[str, Any], system: Any, options: Any) -> dict[str, Any]:
+        if value:
+            raise OptionError(
+                f"extensions.tube.{sorted(value)[0]}", "unknown setting (the tube takes none)"
+            )
+        if system.Bw is None:
+            raise OptionError(
+                "extensions.tube",
+                "needs a disturbance matrix (disturbance_matrix in the system file, Bw in the API)",
+            )
+        if system.domain is None:
+            raise OptionError("extensions.tube", "needs a domain (the tube holds on it)")
+        return {}
+
+    def matrices(
+        self, program: Any, W: PolyMatrix, rho: Polynomial, beta: Any, kappa: Any, bounds: list
+    ) -> dict[str, PolyMatrix]:
+        """Its conditions' matrices in z for (W_z, rho_z) and its scalars (numbers or variables)."""
+        system = program.system
+        states, h, c = system.states, program.halfwidth, program.center
+        sub = (states, np.diag(h), c)
+        Bw = PolyMatrix(
+            [
+                [e.substitute_affine(*sub).scale(1.0 / h[i]) for e in row]
+                for i, row in enumerate(system.Bw.entries)
+            ],
+            states,
+        )
+        rhoB = program.B.map(lambda e: e * rho)
+        out = {
+            DISTURBANCE: schur(W, Bw, as_polynomial(beta, states)),
+            CONTROL: schur(W, rhoB, as_polynomial(kappa, states)),
+        }
+        for i, s in enumerate(bounds):
+            corner = as_polynomial(s, states).scale(1.0 / h[i] ** 2)
+            out[f"{STATE_PREFIX}{i}"] = PolyMatrix([[corner - W.entries[i, i]]], states)
+        return out
+
+    def analysis_matrices(
+        self, program: Any, W: PolyMatrix, rho: Polynomial | None
+    ) -> dict[str, PolyMatrix]:
+        if not self.in_main_program(program):
+            return {}
+        # beta enters only the corner, whose terms every Gram basis reaches;
+        # 1 stands for it in the exact analysis.
+        n = program.system.nstates
+        return {DISTURBANCE: self.matrices(program, W, rho, 1.0, 1.0, [1.0] * n)[DISTURBANCE]}
+
+    def in_main_program(self, program: Any) -> bool:
+        """Whether the main program carries beta (objective tube optimises it)."""
+        return program.options.objective == "tube"
+
+    def impose(self, program: Any) -> None:
+        # The bounds of the metric found are computed afterwards, with the
+        # metric fixed (:meth:`tighten`); only objective tube needs beta here.
+        program.extension_vars[self.name] = own = {}
+        if not self.in_main_program(program):
+            return
+        own["beta"] = beta = program.program.new_scalar("tube_beta")
+        n = program.system.nstates
+        G = self.matrices(program, program.W, program.rho, beta, 1.0, [1.0] * n)[DISTURBANCE]
+        program.impose(G, DISTURBANCE)
+
+    def condition_names(self, program: Any) -> tuple[str, ...]:
+        """Its conditions: disturbance, control and one per state."""
+        n = program.system.nstates
+        return (DISTURBANCE, CONTROL, *(f"{STATE_PREFIX}{i}" for i in range(n)))
+
+    def certificate_conditions(self, program: Any) -> tuple[str, ...]:
+        # Without the re-solve's data the certificate lacks them and is not proved.
+        if program.extension_vars[self.name].get("tightened") is None:
+            return ()
+        return self.condition_names(program)
+
+    def congruence(self, program: Any, condition: str) -> list[list[float]]:
+        h = program.halfwidth
+        sigma = program.extension_vars[self.name]["tightened"][condition][3]
+        if condition.startswith(STATE_PREFIX):
+            return [[sigma / h[int(condition[len(STATE_PREFIX) :])]]]
+        k = program.system.Bw.shape[1] if condition == DISTURBANCE else program.system.ninputs
+        T = np.diag([*(1.0 / h), *([sigma] * k)])
+        return T.tolist()
+
+    def estimates(self, program: Any, W: PolyMatrix, rho: Polynomial) -> list[float]:
+        """Sampled suprema of ``Bw' W^-1 Bw``, ``rho^2 B' W^-1 B`` and ``W_ii`` (user units)."""
+        system, h, c = program.system, program.halfwidth, program.center
+        points = system.domain.sample(ESTIMATE_SAMPLES, np.random.default_rng(0))
+        z = (np.atleast_2d(points) - c) / h
+        n = system.nstates
+
+        def values(M: PolyMatrix) -> np.ndarray:
+            rows, cols = M.shape
+            out = np.empty((z.shape[0], rows, cols))
+            for i in range(rows):
+                for j in range(cols):
+                    out[:, i, j] = np.asarray(M.entries[i, j].evaluate(z)).reshape(-1)
+            return out
+
+        Wv = values(W)
+        mats = self.matrices(program, W, rho, 0.0, 0.0, [0.0] * n)
+        out = []
+        for name in (DISTURBANCE, CONTROL):
+            C = values(mats[name])[:, :n, n:]
+            S = np.einsum("nik,nij,njl->nkl", C, np.linalg.inv(Wv), C)
+            out.append(float(np.max(np.linalg.eigvalsh(S))))
+        out += [float(np.max(Wv[:, i, i]) * h[i] ** 2) for i in range(n)]
+        return out
+
+    def tighten(self, program: Any, solution: Any) -> dict[str, Any] | None:
+        """Re-solve each scalar with (W, rho) fixed at `solution`: the tightest bounds of that metric.
+
+        With (W, rho) fixed the conditions decouple, one scalar each; each
+        is its own small SDP: minimise the scalar ``q``, then keep
+        ``q <= (1 + TIGHTEN_SLACK) q*`` and maximise the Gram margin, so that
+        the proof has room. Each is scaled by a sampled estimate ``e`` of its
+        supremum (``q = e q'``, congruence ``sigma = e^-1/2`` on the corner
+        block, or on the whole 1 x 1 condition), so that every SDP has data
+        of order one whatever the size of rho. Returns each condition's
+        constraint, solution, value and sigma (None if a solve failed).
+        """
+        if solution is None or solution.x is None:
+            return None
+        W, rho = program.W.assign(solution.x), program.rho.assign(solution.x)
+        states = program.system.states
+        n = program.system.nstates
+        estimates = self.estimates(program, W, rho)
+        out: dict[str, Any] = {}
+        opts = program.options
+        for k, name in enumerate(self.condition_names(program)):
+            estimate = max(estimates[k], 1e-12)
+            sigma = 1.0 / np.sqrt(estimate)
+            sos = SOSProgram(states)
+            q = sos.new_scalar("tube_q")
+            scalars: list[Any] = [0.0] * (n + 2)
+            scalars[k] = q.scale(estimate)
+            G = self.matrices(program, W, rho, scalars[0], scalars[1], scalars[2:])[name]
+            rows = G.shape[0]
+            D = np.eye(rows) * sigma if k >= 2 else np.diag([1.0] * n + [sigma] * (rows - n))
+            G = PolyMatrix.from_numbers(D, states) @ G @ PolyMatrix.from_numbers(D, states)
+            if program.domain is None:
+                c = sos.add_sos_matrix(G, name=name)
+            else:
+                c = sos.add_nonneg_on(
+                    G, program.domain, multiplier_degree=program.multiplier_degree, name=name
+                )
+            sos.minimize(q)
+            first = sos.solve(opts.solver, **dict(opts.solver_options))
+            if first.x is None:
+                return None
+            bound = max(float(first[q]), 0.0) * (1.0 + TIGHTEN_SLACK) + 1e-12
+            sos.add_sos(Polynomial.constant(states, bound) - q, name="tube_back_off")
+            sos.maximize_gram_margin(1.0)
+            second = sos.solve(opts.solver, **dict(opts.solver_options))
+            if second.x is None:
+                return None
+            out[name] = (c, second, float(second[q]) * estimate, float(sigma))
+        return out
+
+    def certificate_data(self, program: Any, condition: str, solution: Any) -> tuple[Any, Any]:
+        tight = program.extension_vars[self.name].get("tightened")
+        if tight is None:
+            return program.constraints[condition], solution
+        return tight[condition][0], tight[condition][1]
+
+    def fields(self, program: Any, solution: Any) -> dict[str, Any]:
+        own = program.extension_vars[self.name]
+        own["tightened"] = tight = self.tighten(program, solution)
+        names = self.condition_names(program)
+        # A failed re-solve leaves the conditions out of the certificate, which
+        # the verifier then refuses (required_constraints); the numbers are moot.
+        values = [1.0] * len(names) if tight is None else [tight[c][2] for c in names]
+
+        def up(value: float) -> float:
+            return float(np.nextafter(max(value, 0.0) * (1 + ROUND_UP), np.inf))
+
+        return {
+            "beta": up(values[0]),
+            "kappa": up(values[1]),
+            "state_bounds": tuple(up(v) for v in values[2:]),
+            "disturbances": int(program.system.Bw.shape[1]),
+        }
+
+
+register(TubeSynthesis())
