@@ -7,6 +7,7 @@ prove anything is for :mod:`sosccm.verify` to decide.
 
 from __future__ import annotations
 
+import time
 from fractions import Fraction
 
 import numpy as np
@@ -36,17 +37,31 @@ def _gram(gram) -> GramData:
     return GramData(basis=np.asarray(gram.basis), gram=0.5 * (Q + Q.T))
 
 
-def build_certificate(ccm, sol, result) -> Certificate:
-    """Assemble the certificate of a solved :class:`~sosccm.ccm.program.CCMProgram`."""
+def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certificate:
+    """Assemble the certificate of a solved :class:`~sosccm.ccm.program.CCMProgram`.
+
+    Without `with_extensions` it holds the form and the metric bounds only
+    (a cheap first proof before the extensions compute their fields).
+    """
     system = ccm.system
     states = system.states
     n = len(states)
     schema = certificate_form(ccm.options.form)
     claims = _Claims(result)
     # The extensions' fields first: they may re-solve their own conditions.
-    extensions = {ext.name: ext.fields(ccm, sol) for ext in ccm.extensions}
+    extensions = {}
+    for ext in ccm.extensions if with_extensions else ():
+        start = time.perf_counter()
+        extensions[ext.name] = ext.fields(ccm, sol)
+        key = f"extension_{ext.name}"
+        result.times[key] = result.times.get(key, 0.0) + time.perf_counter() - start
     imposed = {c for ext in ccm.extensions for c in ccm.extension_conditions[ext.name]}
-    owners = {c: ext for ext in ccm.extensions for c in ext.certificate_conditions(ccm)}
+    owners = {
+        c: ext
+        for ext in ccm.extensions
+        if ext.name in extensions
+        for c in ext.certificate_conditions(ccm)
+    }
     items = [(name, c, sol) for name, c in ccm.constraints.items() if name not in imposed]
     items += [(name, *ext.certificate_data(ccm, name, sol)) for name, ext in owners.items()]
     constraints = []

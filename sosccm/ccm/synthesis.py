@@ -433,19 +433,20 @@ def _outcome(ccm: CCMProgram, sol: SOSSolution, times: dict, candidate: bool = F
         result.alpha1 = sol[ccm.alpha1]
     if ccm.form.rate_direction(ccm) is None:
         result.lam = 0.0  # a form without a rate (guaranteed cost) claims none
-    result.certificate = build_certificate(ccm, sol, result)
     result.warnings = gain_warnings(result.alpha1, result.alpha2, _rho_max(ccm, result))
     if not opts.verify:
+        result.certificate = build_certificate(ccm, sol, result)
         result.message = "solved; verification was skipped, so this metric is NOT proved"
         return result
-    start = time.perf_counter()
-    report = check(result.certificate)
-    if not report.proved:
-        repaired = project_gram(result.certificate)
-        second = check(repaired)
-        if second.proved:
-            result.certificate, report = repaired, second
-    result.times["verify"] = result.times.get("verify", 0.0) + time.perf_counter() - start
+    # Extensions may re-solve their own conditions for the metric found:
+    # only for a metric whose own conditions are proved.
+    report = None
+    if ccm.extensions:
+        result.certificate = build_certificate(ccm, sol, result, with_extensions=False)
+        report = _checked(result)
+    if report is None or report.proved:
+        result.certificate = build_certificate(ccm, sol, result)
+        report = _checked(result)
     result.verification = report
     if report.proved:
         result.status = Outcome.VERIFIED
@@ -457,6 +458,19 @@ def _outcome(ccm: CCMProgram, sol: SOSSolution, times: dict, candidate: bool = F
             "Try a larger eps or tighter solver tolerances"
         )
     return result
+
+
+def _checked(result: CCMResult) -> Any:
+    """Verify the result's certificate (repairing the Gram data once if needed)."""
+    start = time.perf_counter()
+    report = check(result.certificate)
+    if not report.proved:
+        repaired = project_gram(result.certificate)
+        second = check(repaired)
+        if second.proved:
+            result.certificate, report = repaired, second
+    result.times["verify"] = result.times.get("verify", 0.0) + time.perf_counter() - start
+    return report
 
 
 def _rho_max(ccm: CCMProgram, result: CCMResult) -> float | None:

@@ -60,10 +60,14 @@ class TubeSynthesis(SynthesisExtension):
     forms = ("rho",)
 
     def settings(self, value: Mapping[str, Any], system: Any, options: Any) -> dict[str, Any]:
-        if value:
-            raise OptionError(
-                f"extensions.tube.{sorted(value)[0]}", "unknown setting (the tube takes none)"
-            )
+        unknown = sorted(set(value) - {"control_weight"})
+        if unknown:
+            raise OptionError(f"extensions.tube.{unknown[0]}", "unknown setting")
+        weight = value.get("control_weight", 0.0)
+        if isinstance(weight, bool) or not isinstance(weight, int | float) or not weight >= 0:
+            raise OptionError("extensions.tube.control_weight", "expected a number >= 0")
+        if weight and options.objective != "tube":
+            raise OptionError("extensions.tube.control_weight", "only used with objective tube")
         if system.Bw is None:
             raise OptionError(
                 "extensions.tube",
@@ -71,7 +75,7 @@ class TubeSynthesis(SynthesisExtension):
             )
         if system.domain is None:
             raise OptionError("extensions.tube", "needs a domain (the tube holds on it)")
-        return {}
+        return {"control_weight": float(weight)}
 
     def matrices(
         self, program: Any, W: PolyMatrix, rho: Polynomial, beta: Any, kappa: Any, bounds: list
@@ -100,16 +104,16 @@ class TubeSynthesis(SynthesisExtension):
     def analysis_matrices(
         self, program: Any, W: PolyMatrix, rho: Polynomial | None
     ) -> dict[str, PolyMatrix]:
-        if not self.in_main_program(program):
-            return {}
-        # beta enters only the corner, whose terms every Gram basis reaches;
-        # 1 stands for it in the exact analysis.
+        # The scalars enter only the corners, whose terms every Gram basis
+        # reaches; 1 stands for them in the exact analysis.
+        names = self.in_main_program(program)
         n = program.system.nstates
-        return {DISTURBANCE: self.matrices(program, W, rho, 1.0, 1.0, [1.0] * n)[DISTURBANCE]}
+        mats = self.matrices(program, W, rho, 1.0, 1.0, [1.0] * n) if names else {}
+        return {name: mats[name] for name in names}
 
-    def in_main_program(self, program: Any) -> bool:
-        """Whether the main program carries beta (objective tube optimises it)."""
-        return program.options.objective == "tube"
+    def in_main_program(self, program: Any) -> tuple[str, ...]:
+        """The conditions the main program carries: objective tube optimises beta."""
+        return (DISTURBANCE,) if program.options.objective == "tube" else ()
 
     def impose(self, program: Any) -> None:
         # The bounds of the metric found are computed afterwards, with the
@@ -117,10 +121,13 @@ class TubeSynthesis(SynthesisExtension):
         program.extension_vars[self.name] = own = {}
         if not self.in_main_program(program):
             return
-        own["beta"] = beta = program.program.new_scalar("tube_beta")
         n = program.system.nstates
+        own["beta"] = beta = program.program.new_scalar("tube_beta")
         G = self.matrices(program, program.W, program.rho, beta, 1.0, [1.0] * n)[DISTURBANCE]
         program.impose(G, DISTURBANCE)
+        # kappa ~ rho^2 B' M B: the mean of rho is its convex (linear) proxy.
+        weight = program.options.extensions[self.name]["control_weight"]
+        own["objective"] = beta + program.mean_value(program.rho).scale(weight) if weight else beta
 
     def condition_names(self, program: Any) -> tuple[str, ...]:
         """Its conditions: disturbance, control and one per state."""

@@ -34,7 +34,7 @@ from .base import Objective, register
 __all__ = ["Tube", "DEFAULT_CONDITION_CAP", "tube_line_search", "tube_radius_per_unit"]
 
 #: ``alpha2 / alpha1`` when ``max_condition`` is not given.
-DEFAULT_CONDITION_CAP = 1e3
+DEFAULT_CONDITION_CAP = 100.0
 
 
 class Tube(Objective):
@@ -54,12 +54,20 @@ class Tube(Objective):
             raise OptionError(
                 "objective", "objective tube needs extension tube (metric.extensions.tube: {})"
             )
-        program.primary = (tube["beta"], "minimize")
-        reg = program.regulariser()
-        program.program.minimize(tube["beta"] if reg is None else tube["beta"] + reg)
+        # No regulariser here: rho grows with the scale of W, and even a tiny
+        # weight on it would trade away beta (the back-off adds it, within
+        # the slack of beta's optimum).
+        program.primary = (tube["objective"], "minimize")
+        program.program.minimize(tube["objective"])
 
     def certified_quantity(self, program: Any, result: Any) -> tuple[str, float]:
-        return "beta", float(result.certificate.extensions["tube"]["beta"])
+        beta = float(result.certificate.extensions["tube"]["beta"])
+        weight = program.options.extensions["tube"]["control_weight"]
+        if not weight:
+            return "beta", beta
+        _, rho_z = program.to_scaled(result.W, result.rho)
+        mean = float(program.mean_value(rho_z).numeric_coefficients().sum())
+        return "beta + control_weight mean(rho)", beta + weight * mean
 
 
 def tube_radius_per_unit(result: Any) -> float:
