@@ -1,0 +1,212 @@
+"""Extension tube: certified disturbance gain and control bound, proved and not vacuous.
+
+Known answers: on the small cubic system the metric found is W = I (alpha1 = 1,
+alpha2 = 1 + 8e-6), so ``Bw' M Bw = 1`` for Bw = (0, 1)' and the certified
+beta must be 1 to within the re-solve's slack; every certified constant is
+compared with a dense-sampling supremum of the same metric (it must be an
+upper bound, and within 10%). Tampering with beta or kappa (hash re-sealed,
+so only the mathematics can catch it) makes ``sosccm verify`` exit 1.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from sosccm import Box
+from sosccm.ccm import System, synthesize
+from sosccm.certificate import save_certificate
+from sosccm.certificate.model import hash_document
+from sosccm.cli import main
+from sosccm.codegen import load_metric_module, write_metric_module
+from sosccm.errors import OptionError
+from sosccm.runtime import CCMController, Reference
+from sosccm.runtime.tube import simulate_in_tube
+from sosccm.systemfile import load_system_file
+from sosccm.verify import check
+
+X1, X2 = sp.symbols("x1 x2")
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "systems" / "tube_mpc.yaml"
+
+
+def _small(Bw=((0,), (1,))) -> System:
+    return System(
+        [X1, X2], ["u"], [-X1 + X2, -(X1**3) - X2], [[0], [1]], Bw=[list(r) for r in Bw],
+        domain=Box([X1, X2], [-1, -1], [1, 1]), name="small",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    result = synthesize(_small(), degree=2, extensions={"tube": {}})
+    assert result.verified, result.message
+    out = tmp_path_factory.mktemp("small")
+    module = load_metric_module(
+        write_metric_module(result.certificate, out, check(result.certificate))
+    )
+    return result, module, out
+
+
+def sampled_constants(module, points: int) -> dict:
+    """Dense-grid suprema of Bw' M Bw, rho^2 B' M B, W_ii and eig W for the module's metric."""
+    lo, hi = np.asarray(module.DOMAIN_BOX, float)
+    axes = [np.linspace(lo[i], hi[i], points) for i in range(lo.size)]
+    x = np.stack(np.meshgrid(*axes), -1).reshape(-1, lo.size)
+    W = module.W(x)
+    M = np.linalg.inv(W)
+    Bw, B = module.Bw(x), module.B(x)
+    rho = np.asarray(module.rho(x)).reshape(-1)
+    gain = np.linalg.eigvalsh(np.swapaxes(Bw, 1, 2) @ M @ Bw).max()
+    control = (rho**2 * np.linalg.eigvalsh(np.swapaxes(B, 1, 2) @ M @ B).max(axis=1)).max()
+    diag = W[:, np.arange(lo.size), np.arange(lo.size)].max(axis=0)
+    return {"beta": gain, "kappa": control, "diag": diag, "alpha2": np.linalg.eigvalsh(W).max()}
+
+
+def _assert_tight(module, sampled) -> None:
+    ratios = [
+        module.W_BW_GAIN / sampled["beta"],
+        module.CONTROL_GAIN / sampled["kappa"],
+        *(np.asarray(module.W_DIAGONAL_BOUNDS) / sampled["diag"]),
+    ]
+    # Sound (an upper bound of every sample) and useful (within 10%).
+    assert all(1.0 <= r <= 1.10 for r in ratios), ratios
+
+
+def test_small_system_constants_are_proved_and_tight(small):
+    result, module, _ = small
+    fields = result.certificate.extensions["tube"]
+    assert float(fields["beta"]) == pytest.approx(1.0, rel=2e-3)  # W = I, |Bw| = 1
+    assert fields["disturbances"] == 1
+    names = {c.name for c in result.verification.constraints}
+    assert {"tube_disturbance", "tube_control", "tube_state_0", "tube_state_1"} <= names
+    assert all(c.proved for c in result.verification.constraints)
+    _assert_tight(module, sampled_constants(module, 201))
+
+
+def test_module_exports_the_tube(small):
+    result, module, _ = small
+    fields = result.certificate.extensions["tube"]
+    assert module.W_BW_GAIN >= fields["beta"] and module.CONTROL_GAIN >= fields["kappa"]
+    w = 0.3
+    d_bar = np.sqrt(module.W_BW_GAIN) * w / module.LAMBDA
+    assert module.tube_radius(w) == pytest.approx(np.sqrt(module.ALPHA2) * d_bar, rel=1e-9)
+    assert module.tube_radius(w) >= np.sqrt(module.ALPHA2) * d_bar
+    assert module.control_bound(w) == pytest.approx(0.5 * np.sqrt(module.CONTROL_GAIN) * d_bar)
+    radii = module.state_tube_radii(w)
+    assert radii == pytest.approx(np.sqrt(module.W_DIAGONAL_BOUNDS) * d_bar)
+    t = np.array([0.0, 1.0, 50.0])
+    assert module.riemannian_bound(t, 0.2, w) == pytest.approx(
+        0.2 * np.exp(-module.LAMBDA * t) + d_bar * (1 - np.exp(-module.LAMBDA * t))
+    )
+    for name in ("W_BW_GAIN", "CONTROL_GAIN", "tube_radius", "control_bound"):
+        assert name in module.__all__
+
+
+def _tampered(out: Path, key: str, factor: float) -> Path:
+    doc = json.loads(next(out.glob("*.cert.json")).read_text())
+    value = float(doc["extensions"]["tube"][key]) * factor
+    doc["extensions"]["tube"][key] = repr(value)
+    doc.pop("sha256")
+    doc["sha256"] = hash_document(doc)  # re-sealed: only the proof can refuse it
+    path = out / f"tampered_{key}.cert.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+@pytest.mark.parametrize("key", ["beta", "kappa"])
+def test_tampered_constant_is_not_proved(small, key, capsys):
+    result, _, out = small
+    save_certificate(result.certificate, out / "small.cert.json")
+    assert main(["verify", str(out / "small.cert.json")]) == 0
+    assert main(["verify", str(_tampered(out, key, 0.5))]) == 1
+    assert "NOT PROVED" in capsys.readouterr().out
+
+
+def test_tampered_state_bound_is_not_proved(small):
+    result, _, out = small
+    doc = result.certificate.to_dict()
+    doc["extensions"]["tube"]["state_bounds"][1] = "0.5"
+    doc.pop("sha256")
+    doc["sha256"] = hash_document(doc)
+    report = check(doc)
+    assert not report.proved
+    failed = [c.name for c in report.constraints if not c.proved]
+    assert failed == ["tube_state_1"]
+
+
+def test_adversarial_disturbance_fills_the_tube(small):
+    _, module, _ = small
+    dt, w = 0.002, 0.3
+    tp = np.arange(0.0, 5.0 + dt / 2, dt)
+    ref = Reference(tp, np.zeros((tp.size, 2)), np.zeros((tp.size, 1)))
+    check_ = simulate_in_tube(
+        module, CCMController(module, mode="geodesic"), ref, np.zeros(2), tp, w,
+        kind="adversarial", substeps=2,
+    )  # fmt: skip
+    assert check_.inside
+    # Not vacuous: the Riemannian distance reaches the bound, the Euclidean
+    # error more than half of the certified radius (measured 0.999 and 0.637).
+    assert check_.fraction > 0.95
+    assert 0.5 < check_.error_fraction <= 1.0
+    assert check_.control_deviation.max() <= module.control_bound(w)
+    random = simulate_in_tube(
+        module, CCMController(module, mode="geodesic"), ref, np.zeros(2), tp, w, kind="random"
+    )
+    assert random.inside and random.fraction < check_.fraction
+
+
+def test_options_are_checked():
+    no_bw = System(
+        [X1, X2], ["u"], [-X1 + X2, -X2], [[0], [1]], domain=Box([X1, X2], [-1, -1], [1, 1])
+    )
+    with pytest.raises(OptionError, match="disturbance matrix"):
+        synthesize(no_bw, degree=2, extensions={"tube": {}})
+    with pytest.raises(OptionError, match="extensions.tube.size"):
+        synthesize(_small(), degree=2, extensions={"tube": {"size": 1}})
+    with pytest.raises(OptionError, match="needs extension tube"):
+        synthesize(_small(), degree=2, objective="tube")
+    with pytest.raises(OptionError, match="only used with objective tube"):
+        synthesize(_small(), degree=2, extensions={"tube": {"control_weight": 1e-3}})
+
+
+def test_objective_tube_minimises_beta_at_fixed_alpha2():
+    result = synthesize(_small(), degree=2, objective="tube", extensions={"tube": {}})
+    assert result.verified, result.message
+    assert result.optimum["quantity"] == "beta"
+    cert = result.certificate
+    assert float(cert.alpha2) == pytest.approx(100.0)  # DEFAULT_CONDITION_CAP * alpha1
+    # The tube radius sqrt(alpha2 beta) / lambda is scale-invariant: no worse
+    # than the condition objective's W = I (radius 1 / lambda per unit w).
+    radius = np.sqrt(float(cert.alpha2) * float(cert.extensions["tube"]["beta"])) / float(cert.lam)
+    assert radius <= 1.01 / float(cert.lam)
+
+
+@pytest.mark.slow
+def test_tube_mpc_example(tmp_path):
+    # RobustMP TubeMPC with Bw = B: proved; certified constants within 0.2% of
+    # the sampled suprema (measured 1.001 each).
+    spec = load_system_file(EXAMPLE)
+    result = synthesize(spec.to_system(), spec.to_options())
+    assert result.verified, result.message
+    module = load_metric_module(
+        write_metric_module(result.certificate, tmp_path, check(result.certificate))
+    )
+    sampled = sampled_constants(module, 301)
+    _assert_tight(module, sampled)
+    assert module.W_BW_GAIN / sampled["beta"] < 1.002
+    dt, w = 0.002, 1.0
+    tp = np.arange(0.0, 3.0 + dt / 2, dt)
+    ref = Reference(tp, np.zeros((tp.size, 2)), np.zeros((tp.size, 1)))
+    check_ = simulate_in_tube(
+        module, CCMController(module, mode="geodesic"), ref, np.zeros(2), tp, w,
+        substeps=2, hold_margin=2 * module.LAMBDA * dt,
+    )  # fmt: skip
+    # Inside the tube, but the matched disturbance meets a high-gain loop
+    # (rho up to 4e2): the distance uses about a third of the tube (measured
+    # 0.31 at t = 0.5 s, Euclidean error 0.17 of the radius).
+    assert check_.inside
+    assert 0.1 < check_.error_fraction < 0.5
