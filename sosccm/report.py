@@ -16,6 +16,13 @@ from typing import Any
 import numpy as np
 
 from sosccm._files import atomic_savefig, atomic_write_text
+from sosccm.tube_report import (
+    default_disturbance_bound,
+    has_tube,
+    plot_tube,
+    run_tube_checks,
+    tube_lines,
+)
 
 __all__ = [
     "sample_domain",
@@ -423,6 +430,13 @@ def write_report(
         *(f"- run failed {line}" for line in failures),
         "",
     ]
+    pngs = [eig_png, margin_png, sim_png]
+    if has_tube(metric):  # extension tube: the runs under a bounded disturbance
+        checks = run_tube_checks(
+            metric, default_disturbance_bound(metric), min(horizon or 5.0, 5.0)
+        )
+        pngs.append(plot_tube(metric, checks, outdir / f"{name}_tube.png"))
+        lines += tube_lines(metric, checks, pngs[-1])
     md = outdir / f"{name}_report.md"
     atomic_write_text(md, "\n".join(lines))
-    return [eig_png, margin_png, sim_png, md]
+    return [*pngs, md]

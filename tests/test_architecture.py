@@ -35,6 +35,7 @@ LAYERS = {
     "ccm": 4,
     "systemfile": 5,
     "report": 5,
+    "tube_report": 5,
     "pipeline": 5,
     "cli": 6,
     "sweep": 6,

@@ -153,6 +153,20 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PLOT.png",
         help="plot file (default: next to the module, <stem>_simulation.png)",
     )
+    p.add_argument(
+        "--disturbance-bound",
+        type=float,
+        default=None,
+        metavar="W_MAX",
+        help="apply |w| <= W_MAX through Bw and check the certified tube (modules with "
+        "extension tube; geodesic controller; default x0: on the reference)",
+    )
+    p.add_argument(
+        "--disturbance",
+        choices=("adversarial", "random", "both"),
+        default="both",
+        help="with --disturbance-bound: which disturbance (default both)",
+    )
     _common(p, argparse.SUPPRESS)
     p.set_defaults(handler=simulate)
 

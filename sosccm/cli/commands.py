@@ -322,6 +322,8 @@ def simulate(args, progress: _io.Progress) -> int:
     )
     if not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
         raise UsageError(f"{out}: the directory does not exist or is not writable")
+    if getattr(args, "disturbance_bound", None) is not None:
+        return _simulate_tube(args, metric, x0s, out, progress)
     progress(f"simulating {len(x0s) if x0s else 'default'} initial state(s) for {args.horizon:g} s")
     results, failures, target = run_simulations(metric, x0s, args.horizon, args.dt, args.mode)
     plot_simulations(metric, results, out, target)
@@ -351,6 +353,62 @@ def simulate(args, progress: _io.Progress) -> int:
     lines.append(f"  wrote plot: {out}")
     _emit(args, summary, "\n".join(lines))
     return 1 if failures else 0
+
+
+def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
+    """``simulate --disturbance-bound W_MAX``: closed loops against the certified tube."""
+    from sosccm.tube_report import has_tube, plot_tube, run_tube_checks
+
+    w_max = args.disturbance_bound
+    if not has_tube(metric):
+        raise UsageError(f"{args.module}: the module carries no certified tube (extension tube)")
+    if not 0 <= w_max <= MAX_MAGNITUDE:
+        raise UsageError(f"--disturbance-bound must be in [0, {MAX_MAGNITUDE:g}], found {w_max}")
+    if args.mode not in (None, "geodesic"):
+        raise UsageError("--disturbance-bound: the tube is certified for the geodesic controller")
+    kinds = ("adversarial", "random") if args.disturbance == "both" else (args.disturbance,)
+    progress(f"simulating |w| <= {w_max:g} ({', '.join(kinds)}) for {args.horizon:g} s")
+    try:
+        checks = run_tube_checks(metric, w_max, args.horizon, args.dt, kinds, x0s=x0s)
+    except (FloatingPointError, ArithmeticError, ValueError) as exc:  # LinAlgError is one
+        raise UsageError(f"the simulation failed: {exc}") from None
+    plot_tube(metric, checks, out)
+    runs = [
+        {
+            "kind": c.kind,
+            "x0": c.result.states[0].tolist(),
+            "inside": c.inside,
+            "distance_fraction": c.fraction,
+            "error_fraction": c.error_fraction,
+            "max_error": float(c.error.max()),
+            "max_control_deviation": float(c.control_deviation.max()),
+        }
+        for c in checks
+    ]
+    summary = {
+        "command": "simulate",
+        "module": args.module,
+        "verified": bool(metric.VERIFIED),
+        "disturbance_bound": w_max,
+        "tube_radius": metric.tube_radius(w_max),
+        "state_tube_radii": [float(r) for r in metric.state_tube_radii(w_max)],
+        "control_bound": metric.control_bound(w_max),
+        "plot": str(out),
+        "runs": runs,
+    }
+    lines = [
+        f"{args.module}: |w| <= {w_max:g}, certified tube radius {summary['tube_radius']:.4g} "
+        f"(per state {', '.join(f'{r:.4g}' for r in summary['state_tube_radii'])}), "
+        f"control bound {summary['control_bound']:.4g} (VERIFIED = {metric.VERIFIED})"
+    ]
+    lines += [
+        f"  {r['kind']} from {r['x0']}: {'inside' if r['inside'] else 'OUTSIDE'} the tube, "
+        f"max d / bound {r['distance_fraction']:.3f}, max error / radius {r['error_fraction']:.3f}"
+        for r in runs
+    ]
+    lines.append(f"  wrote plot: {out}")
+    _emit(args, summary, "\n".join(lines))
+    return 0 if all(r["inside"] for r in runs) else 1
 
 
 # --------------------------------------------------------------------------

@@ -210,3 +210,16 @@ def test_tube_mpc_example(tmp_path):
     # 0.31 at t = 0.5 s, Euclidean error 0.17 of the radius).
     assert check_.inside
     assert 0.1 < check_.error_fraction < 0.5
+
+
+def test_cli_simulate_with_disturbance_bound(small, capsys):
+    _, module, out = small
+    path = next(out.glob("*_metric.py"))
+    args = ["simulate", str(path), "--disturbance-bound", "0.3", "--horizon", "2", "--dt", "0.004"]
+    assert main([*args, "--json", "-o", str(out / "tube.png")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert [r["kind"] for r in summary["runs"]] == ["adversarial", "random"]
+    assert all(r["inside"] for r in summary["runs"])
+    assert summary["tube_radius"] == pytest.approx(module.tube_radius(0.3))
+    assert (out / "tube.png").stat().st_size > 0
+    assert main([*args, "--mode", "min_norm"]) == 2  # the tube is the geodesic controller's
