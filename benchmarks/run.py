@@ -28,6 +28,10 @@ Groups (``--only`` takes a comma-separated list of them):
     Control-step times of ``CCMController`` along a closed-loop run on the
     generated modules of ``bench_runtime.timing_cases`` (the 3- and 6-state
     chains, unverified, and the synthesised, verified ccm3; median and p99).
+``tube``
+    ``bench_tube.measure``: synthesis with extension tube against the same
+    search without it (total "solve s"; the extra time and the re-solves in
+    the label), certified beta and kappa against dense-grid suprema.
 
 The other scripts are imported, not edited: their public functions
 (``bench_sos.measure``, ``bench_verify.build_gradient_certificate``,
@@ -77,6 +81,7 @@ GROUPS = (
     "remainder",
     "batch",
     "runtime",
+    "tube",
 )
 COLUMNS = (
     ("problem", 46, "<"),
@@ -357,6 +362,30 @@ def group_runtime(quick: bool) -> list[dict]:
     return rows
 
 
+def group_tube(quick: bool) -> list[dict]:
+    """bench_tube: synthesis with extension tube; certified vs sampled constants."""
+    import bench_tube
+
+    cases = [c for c in bench_tube.CASES if c.quick] if quick else bench_tube.CASES
+    out = []
+    for r in bench_tube.measure(cases):
+        ratios = ""
+        if "beta" in r:
+            ratios = (
+                f", beta/sampled {r['beta'] / r['beta_sampled']:.4f}, "
+                f"kappa/sampled {r['kappa'] / r['kappa_sampled']:.4f}"
+            )
+        out.append(
+            _row(
+                f"tube: {r['label']} (+{r['total_with'] - r['total_without']:.2f} s, "
+                f"re-solves {r['extension']:.2f} s{ratios})",
+                solve=r["total_with"],
+                status=r["status"],
+            )
+        )
+    return out
+
+
 def run_groups(groups, quick: bool, repeats: int | None) -> list[dict]:
     """Rows of every group in `groups`, in the order of :data:`GROUPS`."""
     synth_repeats = repeats or (1 if quick else 3)
@@ -383,6 +412,8 @@ def run_groups(groups, quick: bool, repeats: int | None) -> list[dict]:
             rows += group_batch(quick, repeats or (1 if quick else 3))
         elif group == "runtime":
             rows += group_runtime(quick)
+        elif group == "tube":
+            rows += group_tube(quick)
         print(f"# {group}: {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
     return rows
 

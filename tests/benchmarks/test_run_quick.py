@@ -99,6 +99,7 @@ def test_quick_run_covers_every_group():
             "codegen:": 4,
             "remainder:": 2,
             "runtime:": 6,
+            "tube:": 1,
         },
     )
     codegen = [r for r in rows if r.startswith("codegen:")]
