@@ -8,7 +8,7 @@ import pytest
 from cli_helpers import EXAMPLES, run_cli
 
 # Seconds on a laptop; the heavy ones run only with -m slow.
-HEAVY: set[str] = set()
+HEAVY: set[str] = {"tube_mpc"}
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
 
 

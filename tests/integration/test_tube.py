@@ -223,3 +223,18 @@ def test_cli_simulate_with_disturbance_bound(small, capsys):
     assert summary["tube_radius"] == pytest.approx(module.tube_radius(0.3))
     assert (out / "tube.png").stat().st_size > 0
     assert main([*args, "--mode", "min_norm"]) == 2  # the tube is the geodesic controller's
+
+
+@pytest.mark.slow
+def test_tube_line_search_keeps_the_smallest_verified_tube():
+    from sosccm.ccm.objectives.tube import tube_line_search, tube_radius_per_unit
+
+    best = tube_line_search(_small(), degree=2, lower=0.3, upper=0.6, steps=2, refine=1)
+    assert best.verified, best.message
+    tried = best.search["tube_line_search"]
+    assert len(tried) == 4  # two grid rates and the golden section's two interior rates
+    radii = [t["radius_per_unit_w"] for t in tried]
+    assert tube_radius_per_unit(best) == pytest.approx(min(radii))
+    # W = I stays feasible at these rates: the radius sqrt(alpha2 beta) / lambda = 1 / lambda.
+    assert float(best.certificate.lam) == pytest.approx(0.6)
+    assert radii[0] == pytest.approx(1.0 / 0.3, rel=2e-3)
