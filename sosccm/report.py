@@ -432,11 +432,11 @@ def write_report(
     ]
     pngs = [eig_png, margin_png, sim_png]
     if has_tube(metric):  # extension tube: the runs under a bounded disturbance
-        checks = run_tube_checks(
-            metric, default_disturbance_bound(metric), min(horizon or 5.0, 5.0)
-        )
-        pngs.append(plot_tube(metric, checks, outdir / f"{name}_tube.png"))
-        lines += tube_lines(metric, checks, pngs[-1])
+        w_max, span = default_disturbance_bound(metric), min(horizon or 5.0, 5.0)
+        checks, tube_failures = run_tube_checks(metric, w_max, span)
+        png = plot_tube(metric, checks, outdir / f"{name}_tube.png") if checks else None
+        pngs += [png] if png is not None else []
+        lines += tube_lines(metric, checks, png, tube_failures)
     md = outdir / f"{name}_report.md"
     atomic_write_text(md, "\n".join(lines))
     return [*pngs, md]

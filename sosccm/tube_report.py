@@ -76,12 +76,16 @@ def run_tube_checks(
     kinds: Sequence[str] = ("adversarial", "random"),
     mode: str = "geodesic",
     x0s: Sequence[Sequence[float]] | None = None,
-) -> list[Any]:
-    """One :class:`~sosccm.runtime.tube.TubeCheck` per (initial state, kind).
+) -> tuple[list[Any], list[str]]:
+    """One :class:`~sosccm.runtime.tube.TubeCheck` per (initial state, kind), and the failures.
 
     The initial states default to the reference's (zero initial error); the
-    control period to ``horizon / 2000``.
+    control period to ``horizon / 2000``. A run that diverges (a sampled
+    loop whose gain is too high for the period, say) is a failure line, not
+    an exception.
     """
+    import warnings
+
     from .runtime import CCMController
     from .runtime.tube import simulate_in_tube
 
@@ -90,21 +94,33 @@ def run_tube_checks(
     reference = _reference(metric, timepts)
     starts = [reference.states[0]] if x0s is None else [np.asarray(x, float) for x in x0s]
     margin = hold_margin(metric, dt)
-    return [
-        simulate_in_tube(
-            metric,
-            CCMController(metric, mode=mode),
-            reference,
-            x0,
-            timepts,
-            w_max,
-            kind=kind,
-            hold_margin=margin,
-            substeps=2,
-        )  # fmt: skip
-        for x0 in starts
-        for kind in kinds
-    ]
+    checks, failures = [], []
+    for x0 in starts:
+        for kind in kinds:
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore", RuntimeWarning)
+                try:
+                    checks.append(
+                        simulate_in_tube(
+                            metric,
+                            CCMController(metric, mode=mode),
+                            reference,
+                            x0,
+                            timepts,
+                            w_max,
+                            kind=kind,
+                            hold_margin=margin,
+                            substeps=2,
+                        )  # fmt: skip
+                    )
+                except (FloatingPointError, ArithmeticError, ValueError) as exc:
+                    failures.append(
+                        f"{kind} from x0 = {np.asarray(x0).tolist()} (dt {dt:g}): {exc}; "
+                        f"the feedback gain (up to 1/2 sqrt(CONTROL_GAIN) = "
+                        f"{0.5 * np.sqrt(metric.CONTROL_GAIN):.3g}) may be too high for "
+                        "this control period"
+                    )
+    return checks, failures
 
 
 def plot_tube(metric: Any, checks: Sequence[Any], path: str | os.PathLike[str]) -> Path:
@@ -145,7 +161,9 @@ def plot_tube(metric: Any, checks: Sequence[Any], path: str | os.PathLike[str]) 
         plt.close(fig)
 
 
-def tube_lines(metric: Any, checks: Sequence[Any], png: Path) -> list[str]:
+def tube_lines(
+    metric: Any, checks: Sequence[Any], png: Path | None, failures: Sequence[str] = ()
+) -> list[str]:
     """The report's section: the certified constants and the runs against them."""
     w = checks[0].w_max if checks else default_disturbance_bound(metric)
     lines = [
@@ -165,4 +183,5 @@ def tube_lines(metric: Any, checks: Sequence[Any], png: Path) -> list[str]:
         f"| {c.kind} | {w:.3g} | {c.inside} | {c.fraction:.3f} | {c.error_fraction:.3f} |"
         for c in checks
     ]
-    return [*lines, "", f"![tube]({png.name})", ""]
+    lines += ["", *(f"- run failed: {line}" for line in failures)]
+    return [*lines, "", f"![tube]({png.name})" if png is not None else "", ""]

@@ -368,11 +368,9 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         raise UsageError("--disturbance-bound: the tube is certified for the geodesic controller")
     kinds = ("adversarial", "random") if args.disturbance == "both" else (args.disturbance,)
     progress(f"simulating |w| <= {w_max:g} ({', '.join(kinds)}) for {args.horizon:g} s")
-    try:
-        checks = run_tube_checks(metric, w_max, args.horizon, args.dt, kinds, x0s=x0s)
-    except (FloatingPointError, ArithmeticError, ValueError) as exc:  # LinAlgError is one
-        raise UsageError(f"the simulation failed: {exc}") from None
-    plot_tube(metric, checks, out)
+    checks, failures = run_tube_checks(metric, w_max, args.horizon, args.dt, kinds, x0s=x0s)
+    if checks:
+        plot_tube(metric, checks, out)
     runs = [
         {
             "kind": c.kind,
@@ -393,8 +391,9 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         "tube_radius": metric.tube_radius(w_max),
         "state_tube_radii": [float(r) for r in metric.state_tube_radii(w_max)],
         "control_bound": metric.control_bound(w_max),
-        "plot": str(out),
+        "plot": str(out) if checks else None,
         "runs": runs,
+        "failures": failures,
     }
     lines = [
         f"{args.module}: |w| <= {w_max:g}, certified tube radius {summary['tube_radius']:.4g} "
@@ -406,9 +405,11 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         f"max d / bound {r['distance_fraction']:.3f}, max error / radius {r['error_fraction']:.3f}"
         for r in runs
     ]
-    lines.append(f"  wrote plot: {out}")
+    lines += [f"  FAILED {line}" for line in failures]
+    if checks:
+        lines.append(f"  wrote plot: {out}")
     _emit(args, summary, "\n".join(lines))
-    return 0 if all(r["inside"] for r in runs) else 1
+    return 0 if all(r["inside"] for r in runs) and not failures else 1
 
 
 # --------------------------------------------------------------------------
