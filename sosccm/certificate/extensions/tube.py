@@ -142,12 +142,14 @@ class Tube(Extension):
 
     def claim_lines(self, cert: Any) -> list[str]:
         return [
-            "Extension tube: [[W, Bw], [Bw', W_BW_GAIN I]] >= 0, "
-            "[[W, rho B], [rho B', CONTROL_GAIN I]] >= 0 and W_ii <= W_DIAGONAL_BOUNDS[i] "
-            "on the domain; so d(t) <= d0 e^(-LAMBDA t) + sqrt(W_BW_GAIN) w_max / LAMBDA "
-            "(1 - e^(-LAMBDA t)) for |w| <= w_max while x stays in the domain, "
-            "|x - x_ref| <= sqrt(ALPHA2) d and |u - u_ref| <= 1/2 sqrt(CONTROL_GAIN) d "
-            "(continuous-time geodesic feedback)."
+            "Extension tube, on the domain:",
+            "    [[W, Bw], [Bw', W_BW_GAIN I]] >= 0,  [[W, rho B], [rho B', CONTROL_GAIN I]] >= 0,",
+            "    W_ii <= W_DIAGONAL_BOUNDS[i];",
+            "so for |w| <= w_max, while x stays in the domain, with the continuous-time",
+            "geodesic feedback: d(t) <= riemannian_bound(t, d(0), w_max), i.e.",
+            "d0 e^(-LAMBDA t) + sqrt(W_BW_GAIN) w_max / LAMBDA (1 - e^(-LAMBDA t)),",
+            "|x - x_ref| <= sqrt(ALPHA2) d, |x_i - x_ref,i| <= sqrt(W_DIAGONAL_BOUNDS[i]) d",
+            "and |u - u_ref| <= 1/2 sqrt(CONTROL_GAIN) d.",
         ]
 
 
