@@ -1,18 +1,22 @@
 """Synthesis of extension ``tube``: disturbance gain, control bound and W-diagonal bounds.
 
-Decision scalars ``beta``, ``kappa`` and ``s_1..s_n`` (user coordinates),
-and, on the scaled domain (``x = c + H z``, ``W_z = H^-1 W_x H^-1``,
-``B_z = H^-1 B``, ``Bw_z = H^-1 Bw``):
+Scalars ``beta``, ``kappa`` and ``s_1..s_n`` (user coordinates) and, on the
+scaled domain (``x = c + H z``, ``W_z = H^-1 W_x H^-1``, ``B_z = H^-1 B``,
+``Bw_z = H^-1 Bw``), the conditions
 
 * ``tube_disturbance``: ``[[W_z, Bw_z], [Bw_z', beta I]] >= 0``, which is
   ``T' [[W_x, Bw], [Bw', beta I]] T`` with ``T = blockdiag(H^-1, I)``;
 * ``tube_control``: ``[[W_z, rho B_z], [rho B_z', kappa I]] >= 0`` (same T);
-* ``tube_state_<i>``: ``(s_i - W_x,ii) / h_i^2 >= 0`` (``T = [[1 / h_i]]``).
+* ``tube_state_<i>``: ``(s_i - W_x,ii) / h_i^2 >= 0`` (``T = [[1 / h_i]]``),
 
-They are linear in (W, rho, beta, kappa, s). A tiny multiple of
-``beta + kappa + sum s_i`` joins the program's regulariser, so that every
-objective returns the bounds (nearly) tight for its metric; objective
-``tube`` minimises ``beta`` itself (:mod:`sosccm.ccm.objectives.tube`).
+linear in (W, rho, beta, kappa, s). Objective ``tube`` puts beta and
+``tube_disturbance`` into the main program and minimises beta
+(:mod:`sosccm.ccm.objectives.tube`). Whatever the objective, the
+certificate's bounds come from :meth:`TubeSynthesis.tighten`: with (W, rho)
+fixed at a candidate whose own conditions are proved, each scalar is its
+own small SDP, so the bounds are the tightest this SOS order gives for the
+metric found (the corner blocks scaled by ``sigma``, which the congruence
+records).
 """
 
 from __future__ import annotations
