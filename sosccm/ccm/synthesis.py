@@ -32,6 +32,7 @@ from ..sos.solvers import solver_class
 from ..verify import check, project_gram
 from .advice import gain_warnings, infeasible_advice
 from .certificate import build_certificate
+from .objectives import objective_kind
 from .options import CCMOptions, LambdaSearch
 from .program import CCMProgram
 from .result import CCMResult, Outcome
@@ -101,7 +102,10 @@ def synthesize(
     """
     start = time.perf_counter()
     opts = CCMOptions.from_keywords(options, **overrides).resolve(system)
-    if opts.lam_search is not None:
+    own = objective_kind(opts.objective).search(system, opts)
+    if own is not None:
+        result = own  # e.g. objective tube's line search over the rate
+    elif opts.lam_search is not None:
         result = _maximize(system, opts, progress)
     else:
         result = _over_multiplier_degrees(system, opts)

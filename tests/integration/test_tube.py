@@ -238,3 +238,19 @@ def test_tube_line_search_keeps_the_smallest_verified_tube():
     # W = I stays feasible at these rates: the radius sqrt(alpha2 beta) / lambda = 1 / lambda.
     assert float(best.certificate.lam) == pytest.approx(0.6)
     assert radii[0] == pytest.approx(1.0 / 0.3, rel=2e-3)
+
+
+def test_lambda_search_from_the_options():
+    # The line search as an option (metric.extensions.tube.lambda_search in files).
+    search = {"lower": 0.3, "upper": 0.6, "steps": 2, "refine": 0}
+    best = synthesize(
+        _small(), degree=2, objective="tube", extensions={"tube": {"lambda_search": search}}
+    )
+    assert best.verified, best.message
+    assert [t["lambda"] for t in best.search["tube_line_search"]] == [0.3, 0.6]
+    assert float(best.certificate.lam) == pytest.approx(0.6)
+    bad = {"lambda_search": {"lower": 0.9, "upper": 0.6}}
+    with pytest.raises(OptionError, match="lower < upper"):
+        synthesize(_small(), degree=2, objective="tube", extensions={"tube": bad})
+    with pytest.raises(OptionError, match="only used with objective tube"):
+        synthesize(_small(), degree=2, extensions={"tube": {"lambda_search": search}})

@@ -57,6 +57,28 @@ def schur(W: PolyMatrix, C: PolyMatrix, corner: Polynomial) -> PolyMatrix:
     return PolyMatrix(raw, W.variables)
 
 
+def _number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float) and np.isfinite(value)
+
+
+def _lambda_search(value: Any) -> dict[str, Any]:
+    """``{lower, upper, steps, refine}`` of the rate line search, checked."""
+    where = "extensions.tube.lambda_search"
+    if not isinstance(value, Mapping):
+        raise OptionError(where, "expected {lower, upper, steps, refine}")
+    unknown = sorted(set(value) - {"lower", "upper", "steps", "refine"})
+    if unknown:
+        raise OptionError(f"{where}.{unknown[0]}", "unknown setting")
+    out = {"lower": 0.7, "upper": 0.95, "steps": 6, "refine": 4, **value}
+    if not (_number(out["lower"]) and _number(out["upper"]) and 0 < out["lower"] < out["upper"]):
+        raise OptionError(where, "needs numbers 0 < lower < upper")
+    for key, low, top in (("steps", 1, 50), ("refine", 0, 20)):
+        v = out[key]
+        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= top:
+            raise OptionError(f"{where}.{key}", f"expected an integer in {low}..{top}")
+    return {k: (float(v) if k in ("lower", "upper") else int(v)) for k, v in out.items()}
+
+
 class TubeSynthesis(SynthesisExtension):
     """The tube's decision variables and conditions (module docstring)."""
 
@@ -64,14 +86,22 @@ class TubeSynthesis(SynthesisExtension):
     forms = ("rho",)
 
     def settings(self, value: Mapping[str, Any], system: Any, options: Any) -> dict[str, Any]:
-        unknown = sorted(set(value) - {"control_weight"})
+        unknown = sorted(set(value) - {"control_weight", "lambda_search"})
         if unknown:
             raise OptionError(f"extensions.tube.{unknown[0]}", "unknown setting")
         weight = value.get("control_weight", 0.0)
-        if isinstance(weight, bool) or not isinstance(weight, int | float) or not weight >= 0:
+        if not _number(weight) or not weight >= 0:
             raise OptionError("extensions.tube.control_weight", "expected a number >= 0")
-        if weight and options.objective != "tube":
-            raise OptionError("extensions.tube.control_weight", "only used with objective tube")
+        for key in ("control_weight", "lambda_search"):
+            if value.get(key) and options.objective != "tube":
+                raise OptionError(f"extensions.tube.{key}", "only used with objective tube")
+        out: dict[str, Any] = {"control_weight": float(weight)}
+        if value.get("lambda_search") is not None:
+            if options.lam_search is not None:
+                raise OptionError(
+                    "extensions.tube.lambda_search", "give a fixed lambda, not lambda.maximize"
+                )
+            out["lambda_search"] = _lambda_search(value["lambda_search"])
         if system.Bw is None:
             raise OptionError(
                 "extensions.tube",
@@ -79,7 +109,7 @@ class TubeSynthesis(SynthesisExtension):
             )
         if system.domain is None:
             raise OptionError("extensions.tube", "needs a domain (the tube holds on it)")
-        return {"control_weight": float(weight)}
+        return out
 
     def matrices(
         self, program: Any, W: PolyMatrix, rho: Polynomial, beta: Any, kappa: Any, bounds: list

@@ -64,6 +64,10 @@ class Objective(ABC):
             return opts.max_condition * opts.alpha1
         return program.program.new_scalar("alpha2")
 
+    def search(self, system: Any, options: Any) -> Any | None:
+        """A search of its own over several programs (None: the plain search)."""
+        return None
+
     def certified_quantity(self, program: CCMProgram, result: Any) -> tuple[str, float] | None:
         """The optimised quantity's name and certified value (None: the search's default)."""
         return None

@@ -60,6 +60,15 @@ class Tube(Objective):
         program.primary = (tube["objective"], "minimize")
         program.program.minimize(tube["objective"])
 
+    def search(self, system: Any, options: Any) -> Any | None:
+        settings = options.extensions.get("tube", {})
+        search = settings.get("lambda_search")
+        if search is None:
+            return None
+        rest = {k: v for k, v in settings.items() if k != "lambda_search"}
+        plain = dataclasses.replace(options, extensions={**options.extensions, "tube": rest})
+        return tube_line_search(system, plain, **search)
+
     def certified_quantity(self, program: Any, result: Any) -> tuple[str, float]:
         beta = float(result.certificate.extensions["tube"]["beta"])
         weight = program.options.extensions["tube"]["control_weight"]
