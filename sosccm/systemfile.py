@@ -470,6 +470,7 @@ METRIC_KEYS = {
     "cost": "cost",
     "cost_objective": "cost_objective",
     "multiplier_degree": "multiplier_degree",
+    "cone": "cone",
     "extensions": "extensions",
 }
 #: The keys of each mapping of a system file: key path -> (required, optional).
@@ -1126,6 +1127,7 @@ def _options_to_dict(o: CCMOptions) -> dict[str, Any]:
         "objective": o.objective,
         "cost_objective": o.cost_objective,
         "multiplier_degree": o.multiplier_degree,
+        "cone": o.cone,
     }
     if o.rho_degree is not None:
         metric["rho_degree"] = o.rho_degree

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import ArgumentError, OptionError
 from ..limits import MAX_MAGNITUDE, MAX_METRIC_DEGREE, MAX_MULTIPLIER_DEGREE, option_maximum
+from ..sos.cones import GRAM_CONES, SOLVER_CONES
 from ..sos.solvers import SettingError, solver_class
 from .extensions import synthesis_extension, synthesis_extensions
 from .forms import synthesis_form, synthesis_forms
@@ -103,8 +104,16 @@ class CCMOptions:
     multiplier_degree : int or "auto"
         Degree of the S-procedure multipliers (even, >= 0), or "auto": 0,
         then 2, the first that is proved. Ignored without a domain.
+    cone : {"sos", "sdsos", "dsos"}
+        The cone of every Gram matrix (:mod:`sosccm.sos.cones`): ``"sos"``
+        positive semidefinite; ``"sdsos"`` scaled diagonally dominant
+        (second-order cones); ``"dsos"`` diagonally dominant (linear). The
+        last two are cheaper inner approximations (Ahmadi and Majumdar
+        2019): a search may fail where SOS succeeds, and every metric found
+        is proved by the same verifier (a DD or SDD matrix is PSD).
     solver : str
-        ``"clarabel"`` or another registered back end.
+        ``"clarabel"`` or another registered back end; it must support the
+        cones `cone` needs.
     solver_options : dict
         Settings of the solver.
     extensions : dict
@@ -134,6 +143,7 @@ class CCMOptions:
     cost_objective: str = "trace"
     multiplier_degree: int | str = "auto"
     extensions: Mapping[str, Mapping[str, Any]] = field(default_factory=dict, compare=False)
+    cone: str = "sos"
     solver: str = "clarabel"
     solver_options: Mapping[str, Any] = field(default_factory=dict, compare=False)
     verify: bool = True
@@ -227,7 +237,8 @@ class CCMOptions:
         )
         lam, search = self._rate(v)
         multiplier_degree = self._multiplier_degree(system, v)
-        solver, solver_options = self._solver()
+        cone = v.choice(self.cone, "cone", GRAM_CONES)
+        solver, solver_options = self._solver(cone)
         if not isinstance(self.verify, bool):
             raise OptionError("verify", f"expected true or false, got {self.verify!r}")
         memory_budget = (
@@ -249,6 +260,7 @@ class CCMOptions:
             cost=cost,
             cost_objective=cost_objective,
             multiplier_degree=multiplier_degree,
+            cone=cone,
             solver=solver,
             solver_options=solver_options,
             memory_budget=memory_budget,
@@ -257,12 +269,12 @@ class CCMOptions:
 
     # -- pieces of resolve --------------------------------------------------
 
-    def _solver(self) -> tuple[str, dict[str, Any]]:
+    def _solver(self, cone: str) -> tuple[str, dict[str, Any]]:
         """The solver's registered name and its settings, checked before any build.
 
-        A solver that cannot solve SDPs, is not installed, or is given a
-        setting off its allow-list is refused here, not after the program
-        is compiled.
+        A solver that cannot solve SDPs or the cones of `cone`, is not
+        installed, or is given a setting off its allow-list is refused here,
+        not after the program is compiled.
         """
         try:
             backend = solver_class(self.solver)
@@ -274,6 +286,10 @@ class CCMOptions:
             settings = backend.check_settings(self.solver_options)
         except SettingError as exc:
             raise OptionError(f"solver.{exc.key}", exc.problem) from None
+        try:
+            backend.check_cones(SOLVER_CONES[cone])
+        except ArgumentError as exc:
+            raise OptionError("cone", f"{cone}: {exc}") from None
         backend.require_installed()
         return backend.NAME, settings
 

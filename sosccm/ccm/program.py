@@ -86,6 +86,7 @@ class CCMProgram:
         self.extension_vars: dict[str, dict] = {}  # each extension's decision variables
         self._scale()
         self.program = SOSProgram(system.states)
+        self.program.use_cone(options.cone)
         self.margin = options.eps  # of the form's condition; extensions may add to it
         self._decision_metric()
         self.constraints: dict[str, SOSConstraint] = {}

@@ -4,10 +4,14 @@ The result is in Clarabel's standard form
 
     minimise q'x  subject to  A x + s = b,  s in K = {0}^z x R_+^l x S_+^(s_1) x ...
 
-with the zero cone holding every coefficient-matching identity and one PSD
-triangle cone (or a nonnegative cone, for 1 x 1 blocks) per Gram block. The
-cones are listed as plain data (``ConicProblem.cones``); the solver modules
-turn them into solver objects.
+with the zero cone holding every coefficient-matching identity (the first
+``nzero`` rows), then the rows that put every Gram block in its cone
+(:mod:`.cones`): one PSD triangle cone per block for SOS, second-order cones
+of dimension 3 plus linear links for SDSOS, linear inequalities for DSOS,
+and a nonnegative variable for every 1 x 1 block. The cones are listed as
+plain data (``ConicProblem.cones``, in row order); the solver modules turn
+them into solver objects. Auxiliary variables of DSOS/SDSOS blocks are
+columns after the program's variables (and after the margin variable).
 """
 
 from __future__ import annotations
@@ -17,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from .cones import ConeRows, check_cone, gram_rows
 from .gram import GramBlock
-from .svec import svec_weights, triangle_indices
 
 __all__ = ["ConicProblem", "compile_program"]
 
@@ -38,7 +42,9 @@ class ConicProblem:
     A : scipy.sparse.csc_array, shape (R, N)
     b : ndarray, shape (R,)
     cones : list of (str, int)
-        ``("zero", rows)``, ``("nonneg", rows)`` and ``("psd", side)`` in row order.
+        ``("zero", rows)``, ``("nonneg", rows)``, ``("soc", dim)`` and
+        ``("psd", side)`` in row order. The first zero cone holds the
+        ``nzero`` identity rows; a second one the links of SDSOS blocks.
     objective_sign : float
         +1 for minimisation, -1 for maximisation: ``user objective = sign * q'x + offset``.
     objective_offset : float
@@ -49,6 +55,10 @@ class ConicProblem:
         (e.g. an odd top-degree term nothing cancels); the problem is then
         infeasible without calling a solver.
     blocks : list of GramBlock
+    cone : {"sos", "sdsos", "dsos"}
+        The cone every Gram block of side >= 2 was constrained to.
+    margin_column : int or None
+        Column of the margin variable t of ``maximize_gram_margin``.
     """
 
     q: np.ndarray
@@ -60,6 +70,8 @@ class ConicProblem:
     nzero: int
     inconsistent: list[str] = field(default_factory=list)
     blocks: list[GramBlock] = field(default_factory=list)
+    cone: str = "sos"
+    margin_column: int | None = None
 
     @property
     def nvars(self) -> int:
@@ -80,13 +92,20 @@ def _identity_triplets(poly):
     return rows[var], cols[var] - 1, vals[var], b, has_var
 
 
-def compile_program(program) -> ConicProblem:
-    """Build the conic data of an :class:`~sosccm.sos.program.SOSProgram`."""
+def compile_program(program, cone: str | None = None) -> ConicProblem:
+    """Build the conic data of an :class:`~sosccm.sos.program.SOSProgram`.
+
+    Parameters
+    ----------
+    program : SOSProgram
+    cone : {"sos", "sdsos", "dsos"}, optional
+        The cone of the Gram blocks; default the program's ``cone``.
+    """
     n = program.nvars
     identities = [(c.name, c.certified - c.gram.polynomial()) for c in program.constraints]
     identities += [(e.name, p) for e in program.equalities for p in e.polynomials]
     # Every row of A as triplets, assembled by one sparse construction at
-    # the end: the zero cone (identities), then nonneg, then PSD rows.
+    # the end: the zero cone (identities), then the Gram cones' rows.
     t_rows, t_cols, t_vals, rhs, inconsistent = [], [], [], [], []
     nrows = 0
     for name, poly in identities:
@@ -103,46 +122,46 @@ def compile_program(program) -> ConicProblem:
     b_eq = np.concatenate(rhs) if rhs else np.zeros(0)
 
     margin = program.gram_margin_cap is not None
+    cone = check_cone(cone if cone is not None else getattr(program, "cone", "sos"))
     # With a margin objective, one extra variable t (column n) enters every
-    # Gram cone as Q - t I, is capped by t <= cap and is maximised.
-    n_all = n + 1 if margin else n
+    # Gram cone as Q - t I, is capped by t <= cap and is maximised; the
+    # auxiliary variables of DSOS/SDSOS blocks come after it.
+    margin_col = n if margin else None
+    aux = n + 1 if margin else n
     blocks = [c.gram for c in program.constraints]
     blocks += [blk for c in program.constraints for _, blk in c.multipliers]
     blocks += list(program.free_blocks)
+    parts = {kind: ConeRows() for kind in ("zero", "nonneg", "soc", "psd")}
+    single = [blk for blk in blocks if blk.size == 1]
+    idx = np.array([blk.offset for blk in single], dtype=np.int64)
+    nonneg = parts["nonneg"]
+    nonneg.add(np.arange(idx.size), idx, -np.ones(idx.size))
+    if margin:
+        nonneg.add(np.arange(idx.size), np.full(idx.size, n), np.ones(idx.size))
+        # 0 <= t <= cap: a negative t would pass off indefinite Gram
+        # matrices, i.e. an infeasible program, as solved.
+        nonneg.add([idx.size, idx.size + 1], [n, n], [1.0, -1.0])
+    nonneg.nrows = idx.size + (2 if margin else 0)
+    cap_row = idx.size
+    for blk in blocks:
+        if blk.size > 1:
+            aux += gram_rows(cone, blk.size, blk.offset, aux, margin_col, parts)
     cones = [("zero", nzero)]
-    nonneg = [blk for blk in blocks if blk.size == 1]
-    psd = [blk for blk in blocks if blk.size > 1]
-    cap_rhs = []
-
-    def add(rows_, cols_, vals_):
-        t_rows.append(np.asarray(rows_, dtype=np.int64))
-        t_cols.append(np.asarray(cols_, dtype=np.int64))
-        t_vals.append(np.asarray(vals_, dtype=float))
-
-    if nonneg or margin:
-        idx = np.array([blk.offset for blk in nonneg], dtype=np.int64)
-        r = nrows + np.arange(idx.size)
-        add(r, idx, -np.ones(idx.size))
-        count = idx.size
-        if margin:
-            add(r, np.full(idx.size, n), np.ones(idx.size))
-            # 0 <= t <= cap: a negative t would pass off indefinite Gram
-            # matrices, i.e. an infeasible program, as solved.
-            add([nrows + idx.size, nrows + idx.size + 1], [n, n], [1.0, -1.0])
-            cap_rhs = [(nrows + idx.size, program.gram_margin_cap)]
-            count += 2
-        nrows += count
-        cones.append(("nonneg", count))
-    for blk in psd:
-        k = np.arange(blk.nvars)
-        # Variables hold the unscaled triangle; s = svec(Q) needs sqrt(2) off the diagonal.
-        add(nrows + k, blk.offset + k, -svec_weights(blk.size))
-        if margin:
-            r, c = triangle_indices(blk.size)
-            diag = np.nonzero(r == c)[0]
-            add(nrows + diag, np.full(diag.size, n), np.ones(diag.size))
-        nrows += k.size
-        cones.append(("psd", blk.size))
+    cone_rhs = []
+    for kind in ("zero", "nonneg", "soc", "psd"):
+        part = parts[kind]
+        for rows_, cols_, vals_ in zip(part.rows, part.cols, part.vals, strict=True):
+            t_rows.append(nrows + rows_)
+            t_cols.append(cols_)
+            t_vals.append(vals_)
+        if kind == "nonneg" and margin:
+            cone_rhs.append((nrows + cap_row, program.gram_margin_cap))
+        if kind in ("zero", "nonneg"):
+            cones.append((kind, part.nrows))
+        else:
+            cones.extend((kind, dim) for dim in part.dims)
+        nrows += part.nrows
+    n_all = aux
     A = sp.csc_array(
         (
             np.concatenate(t_vals) if t_vals else np.zeros(0),
@@ -155,7 +174,7 @@ def compile_program(program) -> ConicProblem:
     )
     b = np.zeros(nrows)
     b[:nzero] = b_eq
-    for row, value in cap_rhs:
+    for row, value in cone_rhs:
         b[row] = value
 
     q = np.zeros(n_all)
@@ -182,4 +201,6 @@ def compile_program(program) -> ConicProblem:
         nzero=nzero,
         inconsistent=inconsistent,
         blocks=blocks,
+        cone=cone,
+        margin_column=margin_col,
     )

@@ -29,6 +29,7 @@ from ..poly import (
     monomials_up_to,
     polynomial_sum,
 )
+from .cones import SOLVER_CONES, check_cone
 from .gram import GramBlock
 from .newton import gram_basis
 from .sets import Domain, GeneratorSet
@@ -124,6 +125,7 @@ class SOSProgram:
         self.objective: Polynomial | None = None
         self.sense = "minimize"
         self.gram_margin_cap: float | None = None
+        self.cone = "sos"
 
     # ------------------------------------------------------------------ variables
     def _allocate(self, count: int, name: str) -> int:
@@ -571,6 +573,20 @@ class SOSProgram:
         self.objective = None if penalty is None else self._linear(penalty, "maximize_gram_margin")
         self.sense, self.gram_margin_cap = "maximize", float(cap)
 
+    def use_cone(self, cone: str) -> None:
+        """Constrain every Gram matrix to `cone` instead of the PSD cone.
+
+        Parameters
+        ----------
+        cone : {"sos", "sdsos", "dsos"}
+            ``"sos"``: positive semidefinite (the default); ``"sdsos"``:
+            scaled diagonally dominant (second-order cones); ``"dsos"``:
+            diagonally dominant (linear). Both are inner approximations
+            (Ahmadi and Majumdar 2019, see :mod:`sosccm.sos.cones`): a program
+            may become infeasible, but every solution is an SOS certificate.
+        """
+        self.cone = check_cone(cone)
+
     # ------------------------------------------------------------------ solving
     def compile(self):
         """Compile to one sparse conic problem (see :mod:`sosccm.sos.compile`)."""
@@ -602,8 +618,9 @@ class SOSProgram:
         ------
         ArgumentError
             Before anything is compiled or solved: for a solver that cannot
-            solve semidefinite programs or is unknown, and for a setting that
-            is not allowed or out of range (a :class:`SettingError`).
+            solve semidefinite programs or is unknown, one without the cones
+            the program's ``cone`` needs, and for a setting that is not
+            allowed or out of range (a :class:`SettingError`).
         SolverNotInstalled
             Before anything is compiled, for a registered solver that is not installed.
         """
@@ -613,6 +630,7 @@ class SOSProgram:
         backend = solver_class(solver)()
         backend.check_settings(options)
         backend.require_installed()
+        backend.check_cones(SOLVER_CONES[self.cone])
         conic = self.compile()
         return SOSSolution(self, conic, backend.solve(conic, options))
 

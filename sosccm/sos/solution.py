@@ -32,8 +32,9 @@ class SOSSolution:
         All decision variables.
     info : dict
         Solver information (iterations, time, residuals) plus
-        ``identity_residual`` (largest violation of a coefficient identity)
-        and ``min_gram_eigenvalue`` computed here.
+        ``identity_residual`` (largest violation of a coefficient identity),
+        ``min_gram_eigenvalue`` computed here and ``cone``, the cone the
+        Gram matrices were constrained to (``sos``, ``sdsos`` or ``dsos``).
     """
 
     def __init__(self, program, conic, raw: RawResult):
@@ -45,13 +46,14 @@ class SOSSolution:
         self.info = dict(raw.info)
         self.log = raw.log
         self.value = None
+        self.info["cone"] = conic.cone
         if self.x is not None:
             self.value = float(conic.objective_sign * conic.q @ self.x + conic.objective_offset)
             zero = conic.nzero
             resid = conic.A[:zero] @ self.x - conic.b[:zero]
             self.info["identity_residual"] = float(np.max(np.abs(resid), initial=0.0))
-            if self.x.shape[0] > program.nvars:
-                self.info["gram_margin"] = float(self.x[program.nvars])
+            if conic.margin_column is not None:
+                self.info["gram_margin"] = float(self.x[conic.margin_column])
             eig = [self.gram_of_block(b).min_eigenvalue() for b in conic.blocks]
             self.info["min_gram_eigenvalue"] = float(min(eig, default=np.inf))
 

@@ -10,7 +10,7 @@ cones before any solver runs.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Set
 from typing import ClassVar
 
 from ...errors import ArgumentError, SolverNotInstalled
@@ -34,7 +34,7 @@ class Solver(ABC):
         What to install (``pip install <PACKAGE>``) when it is missing.
     SUPPORTED_CONES : frozenset of str
         Cone kinds of :class:`~sosccm.sos.compile.ConicProblem` it solves:
-        ``"zero"``, ``"nonneg"``, ``"psd"``.
+        ``"zero"``, ``"nonneg"``, ``"soc"`` (second-order, for SDSOS), ``"psd"``.
     SETTINGS : mapping of str to Setting
         The allow-list: every setting a user may pass, with its admitted values.
     FILE_SETTINGS : frozenset of str
@@ -72,6 +72,20 @@ class Solver(ABC):
         """The settings checked against :attr:`SETTINGS` (raises :class:`SettingError`)."""
         return check_settings(cls.NAME, cls.DISPLAY, cls.SETTINGS, cls.FILE_SETTINGS, settings)
 
+    @classmethod
+    def check_cones(cls, kinds: Set[str]) -> None:
+        """Raise :class:`ArgumentError` if some cone kind in `kinds` is not supported.
+
+        Called on the kinds a Gram cone choice needs before anything is
+        built, and on the compiled program's cones before the solver runs.
+        """
+        missing = set(kinds) - cls.SUPPORTED_CONES
+        if missing:
+            raise ArgumentError(
+                f"{cls.NAME}: the program needs {', '.join(sorted(missing))} cones, "
+                f"which {cls.DISPLAY} does not support"
+            )
+
     def solve(self, conic: ConicProblem, settings: Mapping[str, object]) -> RawResult:
         """Solve compiled conic data.
 
@@ -98,12 +112,7 @@ class Solver(ABC):
         """
         checked = self.check_settings(settings)
         self.require_installed()
-        missing = {kind for kind, _ in conic.cones} - self.SUPPORTED_CONES
-        if missing:
-            raise ArgumentError(
-                f"{self.NAME}: the program needs {', '.join(sorted(missing))} cones, "
-                f"which {self.DISPLAY} does not support"
-            )
+        self.check_cones({kind for kind, _ in conic.cones})
         if conic.inconsistent:
             return RawResult(
                 Status.INFEASIBLE,

@@ -96,7 +96,7 @@ class ClarabelSolver(Solver):
     NAME = "clarabel"
     DISPLAY = "Clarabel"
     PACKAGE = "clarabel"
-    SUPPORTED_CONES = frozenset({"zero", "nonneg", "psd"})
+    SUPPORTED_CONES = frozenset({"zero", "nonneg", "soc", "psd"})
     SETTINGS = {
         "max_iter": count(1),
         "time_limit": real(allow_inf=True),
@@ -135,6 +135,7 @@ class ClarabelSolver(Solver):
         kinds = {
             "zero": clarabel.ZeroConeT,
             "nonneg": clarabel.NonnegativeConeT,
+            "soc": clarabel.SecondOrderConeT,
             "psd": clarabel.PSDTriangleConeT,
         }
         try:

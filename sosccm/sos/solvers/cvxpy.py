@@ -3,7 +3,8 @@
 The export lets a user add their own constraints or pick another solver. It
 is built from the same conic data the Clarabel path uses, row block by row
 block, so both paths solve the same problem: a zero-cone block is
-``A_k x = b_k``, a nonnegative block ``b_k - A_k x >= 0`` and a PSD block
+``A_k x = b_k``, a nonnegative block ``b_k - A_k x >= 0``, a second-order
+cone block ``s = b_k - A_k x`` with ``||s[1:]||_2 <= s[0]`` and a PSD block
 says that the slack ``s = b_k - A_k x``, Clarabel's scaled upper triangle
 (off-diagonal entries times sqrt(2)), is the triangle of a positive
 semidefinite matrix. Nothing is assumed about which variables a row holds:
@@ -39,7 +40,13 @@ _STATUS = {
 }
 
 # cvxpy's constraint classes by the cone kind of ConicProblem they express.
-_CONE_OF_CONSTRAINT = {"Zero": "zero", "NonNeg": "nonneg", "PSD": "psd", "SvecPSD": "psd"}
+_CONE_OF_CONSTRAINT = {
+    "Zero": "zero",
+    "NonNeg": "nonneg",
+    "SOC": "soc",
+    "PSD": "psd",
+    "SvecPSD": "psd",
+}
 
 
 @dataclass
@@ -101,6 +108,9 @@ def to_cvxpy(problem: ConicProblem) -> CvxpyExport:
             constraints.append(A_k @ x == b_k)
         elif kind == "nonneg":
             constraints.append(b_k - A_k @ x >= 0)
+        elif kind == "soc":
+            s = b_k - A_k @ x
+            constraints.append(cp.SOC(s[0], s[1:]))
         else:
             unpack = _unpack_triangle(dim)
             vec = unpack @ b_k - sp.csr_array(unpack @ A_k) @ x
@@ -175,7 +185,7 @@ class ScsSolver(CvxpySolver):
     DISPLAY = "SCS"
     PACKAGE = "scs"
     CVXPY_NAME = "SCS"
-    SUPPORTED_CONES = frozenset({"zero", "nonneg", "psd"})
+    SUPPORTED_CONES = frozenset({"zero", "nonneg", "soc", "psd"})
     SETTINGS = {
         "verbose": flag(),
         "max_iters": count(1),
@@ -216,7 +226,7 @@ class MosekSolver(CvxpySolver):
     DISPLAY = "MOSEK"
     PACKAGE = "mosek"
     CVXPY_NAME = "MOSEK"
-    SUPPORTED_CONES = frozenset({"zero", "nonneg", "psd"})
+    SUPPORTED_CONES = frozenset({"zero", "nonneg", "soc", "psd"})
     SETTINGS = {
         "verbose": flag(),
         "eps": real(),
