@@ -244,7 +244,11 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
     sol = _timed_solve(ccm, times)
     usable = _usable(sol)
     if ccm.primary is None or not usable or ccm.backed_off:
-        return _outcome(ccm, sol, times), sol, ccm
+        # Without an optimised quantity this solve is the final candidate
+        # (the program already maximises the Gram margin): the proof, not
+        # the solver's accuracy flag, decides.
+        final = ccm.primary is None or ccm.backed_off
+        return _outcome(ccm, sol, times, candidate=final), sol, ccm
     first = optimum = sol[ccm.primary[0]]
     tried: list[dict] = []
     reductions = 0
@@ -390,8 +394,9 @@ def _certified_quantity(ccm: CCMProgram, result: CCMResult) -> tuple[str, float]
 def _outcome(ccm: CCMProgram, sol: SOSSolution, times: dict, candidate: bool = False) -> CCMResult:
     """The result of one solve: the metric, its certificate and the verdict.
 
-    A back-off `candidate` the solver calls ``optimal_inaccurate`` is still
-    verified: only the proof decides whether it is kept.
+    A `candidate` (a back-off solve, or the one solve of a program with
+    no optimised quantity) that the solver calls ``optimal_inaccurate`` is
+    still verified: only the proof decides whether it is kept.
     """
     opts = ccm.options
     result = CCMResult(
