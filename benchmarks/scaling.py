@@ -22,10 +22,11 @@ user wants):
       x_n' = -x_n + 0.2 sum_j x_j^2 / n + u,       B = e_n,
 
   on the box [-1, 1]^n, W of degree 2 in x_1..x_{n-1}, default
-  multipliers, n = 4 .. 8;
+  multipliers, n = 4 .. 8, once per cone kind;
 * pvtol: RobustMP's PVTOL with its polynomial stand-ins for sin and cos
   (``benchmarks/pvtol_poly.yaml``: 6 states, W(phi, vx) of degree 4, B-perp
-  form, lambda 0.83, condition <= 132.8), at multiplier degrees 0 and 2.
+  form, lambda 0.83, condition <= 132.8), at multiplier degrees 0 and 2,
+  once per cone kind.
 
 Every case runs in a forked child process, so that its peak resident
 memory (``resource.getrusage``, which includes the parent's ~100 MB at the
@@ -35,7 +36,8 @@ a log-scale plot of total time against n to ``benchmarks/scaling.png``
 infeasible, not proved or refused as too large still measures the cost of
 the program.
 
-Run ``python benchmarks/scaling.py [--quick] [--repeats N] [--plot PATH] [--only SWEEP,...]``.
+Run ``python benchmarks/scaling.py [--quick] [--repeats N] [--plot PATH] [--only SWEEP,...]
+[--cones sos,sdsos,dsos]``.
 """
 
 from __future__ import annotations
@@ -167,29 +169,26 @@ def dimension_sweep(sizes=(2, 3, 4, 5), repeats: int = 3, cones=("sos",)) -> lis
     return rows
 
 
-def dense_sweep(sizes=(4, 5, 6, 7, 8), repeats: int = 1) -> list[dict]:
+def dense_sweep(sizes=(4, 5, 6, 7, 8), repeats: int = 1, cones=("sos",)) -> list[dict]:
     """The densely coupled family on its box, W of degree 2, default multipliers."""
-    return [
-        {
-            "sweep": "dense",
-            "cone": "sos",
-            **measure_isolated(lambda n=n: (dense(n), {}), repeats, degree=2),
-        }
-        for n in sizes
-    ]
+    rows = []
+    for cone in cones:
+        extra = {} if cone == "sos" else {"cone": cone}
+        for n in sizes:
+            row = measure_isolated(lambda n=n: (dense(n), {}), repeats, degree=2, **extra)
+            rows.append({"sweep": "dense", "cone": cone, **row})
+    return rows
 
 
-def pvtol_sweep(multiplier_degrees=(0, 2), repeats: int = 1) -> list[dict]:
+def pvtol_sweep(multiplier_degrees=(0, 2), repeats: int = 1, cones=("sos",)) -> list[dict]:
     """The PVTOL stand-in at each multiplier degree (its file fixes the rest)."""
-    return [
-        {
-            "sweep": "pvtol",
-            "cone": "sos",
-            "multiplier_degree": d,
-            **measure_isolated(pvtol, repeats, multiplier_degree=d),
-        }
-        for d in multiplier_degrees
-    ]
+    rows = []
+    for cone in cones:
+        extra = {} if cone == "sos" else {"cone": cone}
+        for d in multiplier_degrees:
+            row = measure_isolated(pvtol, repeats, multiplier_degree=d, **extra)
+            rows.append({"sweep": "pvtol", "cone": cone, "multiplier_degree": d, **row})
+    return rows
 
 
 def _label(r: dict) -> str:
@@ -273,6 +272,9 @@ def main(argv=None) -> None:
     parser.add_argument("--repeats", type=int, default=None)
     parser.add_argument("--plot", default=str(DEFAULT_PLOT), help="PNG path ('' for none)")
     parser.add_argument("--only", default=",".join(SWEEPS), help="comma-separated sweeps")
+    parser.add_argument(
+        "--cones", default=None, help="comma-separated cone kinds (default: all available)"
+    )
     args = parser.parse_args(argv)
     only = [s for s in args.only.split(",") if s]
     unknown = sorted(set(only) - set(SWEEPS))
@@ -281,6 +283,12 @@ def main(argv=None) -> None:
     repeats = args.repeats or (1 if args.quick else 3)
     heavy = args.repeats or 1
     cones = cones_available()
+    if args.cones:
+        wanted = tuple(c for c in args.cones.split(",") if c)
+        bad = sorted(set(wanted) - set(cones))
+        if bad:
+            parser.error(f"unknown or unavailable cone(s) {', '.join(bad)}")
+        cones = wanted
     if cones == ("sos",):
         print("note: this sosccm has no cone option; the chain sweep runs for sos only\n")
     rows = []
@@ -290,9 +298,9 @@ def main(argv=None) -> None:
         sizes = (2, 3, 4) if args.quick else tuple(range(2, 13))
         rows += dimension_sweep(sizes, repeats, cones)
     if "dense" in only:
-        rows += dense_sweep((3, 4) if args.quick else (4, 5, 6, 7, 8), heavy)
+        rows += dense_sweep((3, 4) if args.quick else (4, 5, 6, 7, 8), heavy, cones)
     if "pvtol" in only:
-        rows += pvtol_sweep((0,) if args.quick else (0, 2), heavy)
+        rows += pvtol_sweep((0,) if args.quick else (0, 2), heavy, cones)
     print_table(rows)
     if args.plot:
         print(f"\nplot: {plot(rows, Path(args.plot))}")
