@@ -324,6 +324,10 @@ class CCMProgram:
         for name, c in self.constraints.items():
             diag = np.diag(sol.gram(c).Q)
             keep = diag > FACIAL_TOL * max(float(diag.max(initial=0.0)), FACIAL_TOL)
+            if not keep.any():
+                # A Gram matrix left at zero whole cannot be rebuilt on an
+                # empty basis (a constraint needs one); it stays as it is.
+                continue
             out[name] = c.gram.basis[keep]
             changed |= not keep.all()
         return out if changed else None

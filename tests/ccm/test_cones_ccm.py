@@ -93,3 +93,25 @@ def test_system_file_cone_round_trips_and_errors_name_the_key():
     with pytest.raises(Exception, match=r"metric\.cone: must be one of sos, sdsos, dsos") as info:
         parse_system_dict(bad)
     assert "did you mean 'sdsos'" in str(info.value) or "did you mean 'dsos'" in str(info.value)
+
+
+def test_facial_reduction_keeps_a_gram_matrix_left_at_zero():
+    # Measured on the dense family with 6 states and SDSOS: the metric_lower
+    # Gram matrix came back numerically zero, and the rebuild on an empty
+    # basis raised "the given Gram basis is empty".
+    ccm = CCMProgram(chain(3), CCMOptions(**OPTIONS))
+    sol = ccm.program.solve()
+    zero = next(iter(ccm.constraints))
+
+    class Zeroed:
+        x = sol.x
+
+        @staticmethod
+        def gram(c):
+            g = sol.gram(c)
+            return type(g)(g.variables, g.basis, 0.0 * g.Q) if c is ccm.constraints[zero] else g
+
+    restrict = ccm.facially_reduced(Zeroed())
+    assert restrict is None or zero not in restrict
+    if restrict is not None:
+        CCMProgram(chain(3), CCMOptions(**OPTIONS), restrict=restrict)
