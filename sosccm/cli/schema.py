@@ -29,6 +29,7 @@ from sosccm.ccm.objectives import objectives
 from sosccm.certificate.domains import system_file_kinds
 from sosccm.certificate.jsonpath import IDENTIFIER_RE, NAME_RE
 from sosccm.limits import MAX_INPUTS, MAX_METRIC_DEGREE, MAX_STATES, option_maximum
+from sosccm.sos.cones import GRAM_CONES
 from sosccm.sos.solvers import REGISTRY
 from sosccm.systemfile import MEMORY_SIZE_RE, SECTION_KEYS
 
@@ -129,6 +130,11 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
     "metric.multiplier_degree": {
         "anyOf": [{"type": "integer", "minimum": 0, "multipleOf": 2}, {"const": "auto"}],
         "description": "degree of the S-procedure multipliers (even), or auto",
+    },
+    "metric.cone": {
+        "enum": list(GRAM_CONES),
+        "default": "sos",
+        "description": "cone of the Gram matrices: PSD, scaled or plain diagonally dominant",
     },
     "metric.extensions": _extensions,
     "solver.name": lambda: {
