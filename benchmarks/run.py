@@ -8,8 +8,8 @@ Groups (``--only`` takes a comma-separated list of them):
 ``ccm``
     End-to-end synthesis of ``bench_ccm.py`` (build, solve, verify).
 ``scaling``
-    The degree and dimension sweeps of ``scaling.py`` (the full run also
-    saves ``benchmarks/scaling.png``).
+    The degree and dimension sweeps of ``scaling.py`` (the full run: the
+    chain n = 2 .. 12 once per Gram cone, and saves ``benchmarks/scaling.png``).
 ``verify``
     ``sosccm.verify.check`` on the synthetic certificates of
     ``bench_verify.py``.
@@ -235,16 +235,20 @@ def group_scaling(quick: bool, repeats: int) -> list[dict]:
     from bench_ccm import gram_summary
 
     degrees = (2, 4) if quick else (2, 4, 6)
-    sizes = (2, 3) if quick else (2, 3, 4, 5)
-    rows = scaling.degree_sweep(degrees, repeats) + scaling.dimension_sweep(sizes, repeats)
+    # The full run covers the targets: the chain up to n = 12, once
+    # per Gram cone (sos, sdsos, dsos), as plotted in scaling.png.
+    sizes = (2, 3) if quick else tuple(range(2, 13))
+    cones = ("sos",) if quick else scaling.cones_available()
+    rows = scaling.degree_sweep(degrees, repeats) + scaling.dimension_sweep(sizes, repeats, cones)
     if not quick:
         scaling.plot(rows, scaling.DEFAULT_PLOT)
     out = []
     for r in rows:
         system = "ccm3 box" if r["sweep"] == "degree" else f"chain{r['states']} global"
+        cone = "" if r["cone"] == "sos" else f", cone {r['cone']}"
         out.append(
             _row(
-                f"scaling ({r['sweep']}): {system}, W deg {r['degree']}",
+                f"scaling ({r['sweep']}): {system}, W deg {r['degree']}{cone}",
                 n=r["states"],
                 deg=r["degree"],
                 gram=gram_summary(r["gram_blocks"]),
