@@ -317,9 +317,7 @@ def simulate(args, progress: _io.Progress) -> int:
             f"--mode {args.mode}: the metric (FORM {metric.FORM!r}) supports "
             f"{', '.join(modes) or 'no controller'}"
         )
-    out = Path(
-        args.output or Path(args.module).with_name(Path(args.module).stem + "_simulation.png")
-    )
+    out = Path(args.output or simulation_plot_path(args.module))
     if not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
         raise UsageError(f"{out}: the directory does not exist or is not writable")
     if getattr(args, "disturbance_bound", None) is not None:
@@ -327,15 +325,7 @@ def simulate(args, progress: _io.Progress) -> int:
     progress(f"simulating {len(x0s) if x0s else 'default'} initial state(s) for {args.horizon:g} s")
     results, failures, target = run_simulations(metric, x0s, args.horizon, args.dt, args.mode)
     plot_simulations(metric, results, out, target)
-    runs = [
-        {
-            "x0": res.states[0].tolist(),
-            "final_error": float(res.tracking_error[-1]),
-            "initial_error": float(res.tracking_error[0]),
-            "fallbacks": int(res.fallback_count),
-        }
-        for res in results
-    ]
+    runs = [_run_summary(res) for res in results]
     summary = {
         "command": "simulate",
         "module": args.module,
@@ -346,12 +336,23 @@ def simulate(args, progress: _io.Progress) -> int:
         "failures": failures,
     }
     lines = [f"{args.module}: tracking {target} (VERIFIED = {metric.VERIFIED})"]
-    lines += [
-        f"  from {r['x0']}: error {r['initial_error']:.3g} -> {r['final_error']:.3g}" for r in runs
-    ]
+    for r in runs:
+        lines.append(
+            f"  from {r['x0']}: error {r['initial_error']:.3g} -> {r['final_error']:.3g}; "
+            f"{_steps_line(r)}"
+        )
+        lines += [f"    fallback ({k}x): {reason}" for reason, k in r["fallback_reasons"].items()]
     lines += [f"  FAILED {line}" for line in failures]
     lines.append(f"  wrote plot: {out}")
     _emit(args, summary, "\n".join(lines))
+    if not args.quiet:
+        for k, r in enumerate(runs, 1):
+            if r["outside_domain_steps"] or r["fallbacks"]:
+                print(
+                    f"sosccm: warning: run {k} from {r['x0']}: {_steps_line(r)}; "
+                    "the CCM guarantee does not apply at those steps (shaded in the plot)",
+                    file=sys.stderr,
+                )
     return 1 if failures else 0
 
 
@@ -410,6 +411,34 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         lines.append(f"  wrote plot: {out}")
     _emit(args, summary, "\n".join(lines))
     return 0 if all(r["inside"] for r in runs) and not failures else 1
+
+
+def simulation_plot_path(module: str | os.PathLike[str]) -> Path:
+    """``<name>_simulation.png`` beside ``<name>_metric.py``: the file name synth uses."""
+    path = Path(module)
+    stem = path.stem.removesuffix("_metric") or path.stem
+    return path.with_name(f"{stem}_simulation.png")
+
+
+def _run_summary(res) -> dict[str, Any]:
+    """The JSON record of one closed-loop run: errors and the per-step flags, counted."""
+    return {
+        "x0": res.states[0].tolist(),
+        "initial_error": float(res.tracking_error[0]),
+        "final_error": float(res.tracking_error[-1]),
+        "steps": int(res.timepts.size),
+        "outside_domain_steps": res.outside_domain_count,
+        "fallbacks": res.fallback_count,
+        "unguaranteed_steps": int((~res.guaranteed).sum()),
+        "fallback_reasons": res.fallback_reasons(),
+    }
+
+
+def _steps_line(run: dict[str, Any]) -> str:
+    return (
+        f"{run['outside_domain_steps']} of {run['steps']} steps outside the certified domain, "
+        f"{run['fallbacks']} fallback(s)"
+    )
 
 
 # --------------------------------------------------------------------------

@@ -31,6 +31,7 @@ def as_vector(value: Any, size: int, name: str) -> np.ndarray:
     Returns
     -------
     ndarray, shape (size,)
+        A scalar is accepted when `size` is 1 (one state, or one input).
 
     Raises
     ------
@@ -48,6 +49,8 @@ def as_vector(value: Any, size: int, name: str) -> np.ndarray:
         raise ValueError(f"{name} must be a real array of shape ({size},): {exc}") from None
     if not real:
         raise ValueError(f"{name} must be real, found complex values (dtype {arr.dtype})")
+    if arr.shape == () and size == 1:
+        arr = arr.reshape(1)  # a scalar is the vector of a single state or input
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), found shape {arr.shape}")
     # A sum propagates NaN/inf (a Python sum of a short list is cheaper than

@@ -45,9 +45,16 @@ from ._linalg import all_finite, solve_trusted, spd_solve
 from .chebyshev import clenshaw_curtis_weights, lobatto_nodes
 from .geodesic import GeodesicError, GeodesicSolver
 
-__all__ = ["CCMController", "ControlDiagnostics", "OutsideDomainWarning"]
+__all__ = ["CCMController", "ControlDiagnostics", "OutsideDomainWarning", "NO_FEEDBACK_REASON"]
 
 _MODES = ("geodesic", "line", "min_norm")
+
+#: The reason of the last-resort fallback: no feedback at all, ``u = u_ref``.
+NO_FEEDBACK_REASON = (
+    "W is not positive definite on the straight line from x_ref to x "
+    "(possible only outside the certified domain of a verified metric); "
+    "no feedback: returned u = u_ref"
+)
 _FLOAT = np.dtype(float)
 
 
@@ -90,11 +97,21 @@ class ControlDiagnostics:
         Whether every path node lies in ``metric.in_domain`` (for the line
         in a convex domain, box or ellipsoid: its two endpoints).
     fallback : bool
-        Whether a fallback was used (line instead of geodesic, or ``u_ref``).
+        Whether a fallback was used: the straight line instead of the
+        geodesic (``path == "line"`` in mode "geodesic" or "min_norm"), or
+        no feedback at all (``path == "none"``, ``u = u_ref``).
     fallback_reason : str or None
-        Why.
+        Why, in words (None without a fallback).
     correction : ndarray, shape (m,)
         ``u - u_ref``.
+
+    Notes
+    -----
+    The per-step flags a simulation counts are :attr:`in_domain`,
+    :attr:`fallback` and :attr:`guaranteed` (both of: the path in the
+    certified domain, and a feedback computed). Outside the domain the
+    certificate says nothing: the energy need not decrease, and ``W`` need not
+    even be positive definite there, which is when ``u = u_ref`` is returned.
     """
 
     mode: str
@@ -109,6 +126,16 @@ class ControlDiagnostics:
     fallback: bool
     fallback_reason: str | None
     correction: np.ndarray = field(repr=False)
+
+    @property
+    def feedback(self) -> bool:
+        """Whether a feedback was computed (False: ``u = u_ref`` was returned)."""
+        return self.path != "none"
+
+    @property
+    def guaranteed(self) -> bool:
+        """Whether the certificate covers this step: path in the domain and a feedback computed."""
+        return self.in_domain and self.path != "none"
 
 
 class CCMController:
@@ -330,7 +357,7 @@ class CCMController:
             points, v, energy, integral = self._line(x, x_ref, straight_inside)
             iterations, converged = 0, True
             if v is None:
-                path, reason = "none", "W is not positive definite on the line; returned u_ref"
+                path, reason = "none", NO_FEEDBACK_REASON
 
         u = self._feedback(path, x, x_ref, u_ref, points, v, energy, integral)
         if path == "geodesic" and not all_finite(u):

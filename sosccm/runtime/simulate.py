@@ -108,7 +108,43 @@ class TrackingResult:
     @property
     def fallback_count(self) -> int:
         """Number of samples at which the controller used a fallback."""
-        return sum(bool(getattr(d, "fallback", False)) for d in self.diagnostics)
+        return int(self.fallbacks.sum())
+
+    @property
+    def fallbacks(self) -> np.ndarray:
+        """Per sample, whether the controller used a fallback, shape (T,) of bool."""
+        return np.array([bool(getattr(d, "fallback", False)) for d in self.diagnostics], bool)
+
+    @property
+    def in_domain(self) -> np.ndarray:
+        """Per sample, whether the controller's path was in the certified domain, shape (T,).
+
+        True at samples without diagnostics (a controller that reports none).
+        """
+        return np.array([bool(getattr(d, "in_domain", True)) for d in self.diagnostics], bool)
+
+    @property
+    def outside_domain_count(self) -> int:
+        """Number of samples at which the controller's path left the certified domain."""
+        return int((~self.in_domain).sum())
+
+    @property
+    def guaranteed(self) -> np.ndarray:
+        """Per sample, whether the certificate covers the step, shape (T,) of bool.
+
+        ``in_domain`` and a feedback computed (``ControlDiagnostics.guaranteed``);
+        where it is False the certified decay of the energy does not apply.
+        """
+        return np.array([bool(getattr(d, "guaranteed", True)) for d in self.diagnostics], bool)
+
+    def fallback_reasons(self) -> dict[str, int]:
+        """How often each fallback reason occurred, most frequent first."""
+        counts: dict[str, int] = {}
+        for d in self.diagnostics:
+            reason = getattr(d, "fallback_reason", None)
+            if reason is not None:
+                counts[reason] = counts.get(reason, 0) + 1
+        return dict(sorted(counts.items(), key=lambda item: -item[1]))
 
     def to_time_response(
         self,
@@ -242,6 +278,12 @@ def _timepts(timepts: Any) -> np.ndarray:
     return tp
 
 
+def _column(values: Any, width: int) -> np.ndarray:
+    """`values` as a float array; shape (T,) becomes (T, 1) when `width` is 1."""
+    arr = np.asarray(values, dtype=float)
+    return arr[:, None] if arr.ndim == 1 and width == 1 else arr
+
+
 def _as_reference(reference: Any, timepts: np.ndarray, n: int, m: int) -> Callable:
     if isinstance(reference, Reference):
         return reference
@@ -251,7 +293,7 @@ def _as_reference(reference: Any, timepts: np.ndarray, n: int, m: int) -> Callab
         xr, ur = reference
         if callable(xr) and callable(ur):
             return lambda t: (xr(t), ur(t))
-        xr, ur = np.asarray(xr, dtype=float), np.asarray(ur, dtype=float)
+        xr, ur = _column(xr, n), _column(ur, m)
         if xr.shape != (timepts.size, n) or ur.shape != (timepts.size, m):
             raise ValueError(
                 f"reference arrays must have shapes ({timepts.size}, {n}) and "
@@ -283,8 +325,8 @@ def generate_reference(
     metric : module or object
         Metric module providing ``f`` and ``B``.
     inputs : callable or array_like
-        ``u*(t) -> (m,)``, or an array of shape ``(T, m)`` on `timepts`.
-        The input is sampled at `timepts` and held in between.
+        ``u*(t) -> (m,)``, or an array of shape ``(T, m)`` on `timepts`
+        (a scalar, or shape ``(T,)``, for a single input). The input is sampled at `timepts` and held in between.
     x0 : array_like, shape (n,)
         Initial reference state.
     timepts : array_like, shape (T,)
@@ -306,7 +348,7 @@ def generate_reference(
     if callable(inputs):
         U = np.array([as_vector(inputs(t), m, "inputs(t)") for t in tp])
     else:
-        U = np.asarray(inputs, dtype=float)
+        U = _column(inputs, m)
         if U.shape != (tp.size, m):
             raise ValueError(f"inputs must have shape ({tp.size}, {m}), found {U.shape}")
     rhs = _plant(metric, dynamics, None)
@@ -345,7 +387,8 @@ def simulate_tracking(
     reference : Reference, callable or pair
         ``Reference``, ``t -> (x_ref, u_ref)``, or ``(x_ref, u_ref)`` as two
         callables or two arrays of shapes ``(T, n)`` and ``(T, m)`` on
-        `timepts`.
+        `timepts`; for one state or one input a callable may return a scalar
+        and an array may have shape ``(T,)``.
     x0 : array_like, shape (n,)
         Initial plant state.
     timepts : array_like, shape (T,)

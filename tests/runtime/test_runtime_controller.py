@@ -157,8 +157,8 @@ def test_bad_arguments_raise_value_error_naming_them():
         ctrl.control(np.zeros(3), ok_x, ok_u)
     with pytest.raises(ValueError, match=r"x_ref must have shape \(2,\), found shape \(2, 1\)"):
         ctrl.control(ok_x, np.zeros((2, 1)), ok_u)
-    with pytest.raises(ValueError, match=r"u_ref must have shape \(1,\), found shape \(\)"):
-        ctrl.control(ok_x, ok_x, 0.0)
+    with pytest.raises(ValueError, match=r"u_ref must have shape \(1,\), found shape \(2,\)"):
+        ctrl.control(ok_x, ok_x, [0.0, 1.0])
     with pytest.raises(ValueError, match=r"x must be finite, found NaN or inf at index \[1\]"):
         ctrl.control([0.0, np.nan], ok_x, ok_u)
     with pytest.raises(ValueError, match="u_ref must be finite"):
@@ -358,3 +358,61 @@ def test_fused_line_with_a_singular_metric_returns_the_reference_input():
     u = ctrl.control(np.array([1.0, 0.3]), np.array([-1.0, 0.0]), u_ref)
     np.testing.assert_array_equal(u, u_ref)
     assert ctrl.last_diagnostics.path == "none" and u is not u_ref
+
+
+def test_a_scalar_reference_input_is_accepted_for_one_input():
+    metric = double_integrator()
+    x, x_ref = np.array([0.4, -0.2]), np.zeros(2)
+    u_vec = CCMController(metric, "line").control(x, x_ref, np.array([0.3]))
+    for scalar in (0.3, np.float64(0.3), np.array(0.3)):
+        np.testing.assert_array_equal(
+            CCMController(metric, "line").control(x, x_ref, scalar), u_vec
+        )
+    # In simulations too: u_ref(t) returning a scalar, and arrays of shape (T,).
+    timepts = np.linspace(0.0, 1.0, 11)
+    ctrl = CCMController(metric, "line")
+    ref = (lambda t: np.zeros(2), lambda t: 0.0)
+    scalar = simulate_tracking(metric, ctrl, ref, x, timepts)
+    arrays = simulate_tracking(
+        metric, CCMController(metric, "line"), (np.zeros((11, 2)), np.zeros(11)), x, timepts
+    )
+    np.testing.assert_array_equal(scalar.states, arrays.states)
+    np.testing.assert_array_equal(
+        generate_reference(metric, np.zeros(11), x, timepts).states,
+        generate_reference(metric, np.zeros((11, 1)), x, timepts).states,
+    )
+
+
+def test_per_step_flags_say_when_the_guarantee_does_not_apply():
+    # Inside the box: in the domain, feedback computed, guaranteed.
+    ctrl = CCMController(SingularMetric(), "line")
+    ctrl.control([0.5, 0.3], [0.2, 0.0], np.zeros(1))
+    d = ctrl.last_diagnostics
+    assert d.in_domain and d.feedback and d.guaranteed and not d.fallback
+    # W singular on the line: no feedback, u = u_ref, with the reason in words.
+    ctrl.control([1.0, 0.3], [-1.0, 0.0], np.array([0.7]))
+    d = ctrl.last_diagnostics
+    assert d.fallback and not d.feedback and not d.guaranteed and d.path == "none"
+    assert "no feedback: returned u = u_ref" in d.fallback_reason
+    # Outside the domain: a feedback, but not guaranteed.
+    ctrl = CCMController(TiltedMetric(box=1.0), "line")
+    with pytest.warns(OutsideDomainWarning):
+        ctrl.control([1.5, 0.5], [0.0, 0.0], np.zeros(1))
+    d = ctrl.last_diagnostics
+    assert d.feedback and not d.in_domain and not d.guaranteed and not d.fallback
+
+
+def test_tracking_result_counts_the_flagged_steps():
+    metric = TiltedMetric(box=1.0)
+    timepts = np.linspace(0.0, 2.0, 41)
+    x0 = [2.0, 0.5]  # outside the box [-1, 1]^2; the line controller brings it in
+    with pytest.warns(OutsideDomainWarning):
+        res = simulate_tracking(
+            metric, CCMController(metric, "line"), (np.zeros((41, 2)), np.zeros(41)), x0, timepts
+        )
+    outside = ~res.in_domain
+    expected = sum(not (np.abs(x) <= 1.0).all() for x in res.states)
+    assert res.outside_domain_count == int(outside.sum()) == expected > 0
+    assert outside[0] and not outside[-1]  # it entered the domain
+    np.testing.assert_array_equal(res.guaranteed, res.in_domain)  # no fallback here
+    assert res.fallback_count == 0 and res.fallback_reasons() == {}
