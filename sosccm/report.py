@@ -30,6 +30,8 @@ __all__ = [
     "default_initial_states",
     "run_simulations",
     "plot_simulations",
+    "guarantee_flags",
+    "riemannian_energy",
     "write_report",
 ]
 
@@ -195,41 +197,230 @@ def run_simulations(
     return results, failures, target
 
 
+def guarantee_flags(metric: Any, result: Any) -> np.ndarray:
+    """Per sample of a run, whether the certificate covers it, shape (T,) of bool.
+
+    The controller's ``guaranteed`` flags (its path in the certified domain
+    and a feedback computed); for a run without a controller (no inputs)
+    whether the state and the reference are both in the domain.
+    """
+    if all(d is None for d in result.diagnostics):
+        both = np.concatenate([result.states, result.reference.states])
+        inside = np.asarray(metric.in_domain(both), dtype=bool).reshape(-1)
+        return inside[: result.timepts.size] & inside[result.timepts.size :]
+    return np.asarray(result.guaranteed, dtype=bool)
+
+
+def riemannian_energy(metric: Any, result: Any) -> np.ndarray:
+    """The Riemannian energy ``E(t) = d(x(t), x*(t))^2`` of each sample of a run.
+
+    The controller's path energies when it recorded them (the geodesic
+    energy, or an upper bound on it along a fallback line); else, for a run
+    without a controller, the geodesic energy computed here. NaN where no
+    path could be evaluated.
+    """
+    energies = np.asarray(result.energies, dtype=float)
+    if np.isfinite(energies).any():
+        return energies
+    from sosccm.runtime import GeodesicError, GeodesicSolver
+
+    solver = GeodesicSolver(metric)
+    out = np.full(result.timepts.size, np.nan)
+    for k, (x, xr) in enumerate(zip(result.states, result.reference.states, strict=True)):
+        try:
+            out[k] = solver.solve(xr, x).energy
+        except (GeodesicError, ValueError, np.linalg.LinAlgError):
+            solver.reset()
+    return out
+
+
+def _stretches(flags: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]``: the index ranges where `flags` is True."""
+    padded = np.concatenate([[False], flags, [False]]).astype(int)
+    edges = np.flatnonzero(np.diff(padded))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _envelope(values: np.ndarray, t: np.ndarray, rate: float, ok: np.ndarray) -> np.ndarray:
+    """``values[k] exp(-rate (t - t[k]))`` from the first sample ``k`` of each stretch of `ok`.
+
+    NaN outside those stretches: after an exit from the domain nothing is
+    certified, and the bound restarts at the next entry.
+    """
+    out = np.full(t.size, np.nan)
+    for a, b in _stretches(ok & np.isfinite(values)):
+        out[a:b] = values[a] * np.exp(-rate * (t[a:b] - t[a]))
+    return out
+
+
+def _shade(ax: Any, t: np.ndarray, ok: np.ndarray, color: Any) -> None:
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    for a, b in _stretches(~ok):
+        ax.axvspan(t[a], t[b - 1] + dt, color=color, alpha=0.15, lw=0)
+
+
+def _draw_domain(ax: Any, metric: Any, i: int, j: int) -> str | None:
+    """The domain's boundary in the (x_i, x_j) plane; return its legend text."""
+    d = metric.DOMAIN
+    kind = d.get("kind")
+    if kind == "global":
+        return None
+    if kind == "box":
+        lo, hi = np.asarray(d["lower"], float), np.asarray(d["upper"], float)
+        xs = [lo[i], hi[i], hi[i], lo[i], lo[i]]
+        ys = [lo[j], lo[j], hi[j], hi[j], lo[j]]
+        ax.plot(xs, ys, color="0.3", lw=1.2, label="domain boundary")
+        return "domain boundary"
+    if kind in ("ellipsoid", "ball"):
+        c = np.asarray(d["center"], float)
+        n = c.size
+        cov = (
+            np.linalg.inv(np.asarray(d["shape"], float))
+            if "shape" in d
+            else np.eye(n) * float(d["radius"]) ** 2
+        )
+        # The projection of {(x-c)' P (x-c) <= 1} on (x_i, x_j) is the
+        # ellipse of the 2x2 block of P^-1.
+        block = cov[np.ix_([i, j], [i, j])]
+        theta = np.linspace(0.0, 2.0 * np.pi, 200)
+        circle = np.stack([np.cos(theta), np.sin(theta)])
+        pts = np.linalg.cholesky(block) @ circle + c[[i, j], None]
+        label = "domain boundary" if n == 2 else "domain (projection)"
+        ax.plot(pts[0], pts[1], color="0.3", lw=1.2, label=label)
+        return label
+    # Any other kind: the level set of in_domain on the slice through the
+    # centre of its bounding box.
+    lo, hi = _bounding_box(metric)
+    g1, g2 = np.linspace(lo[i], hi[i], 121), np.linspace(lo[j], hi[j], 121)
+    X1, X2 = np.meshgrid(g1, g2)
+    pts = np.tile(0.5 * (lo + hi), (X1.size, 1))
+    pts[:, i], pts[:, j] = X1.ravel(), X2.ravel()
+    inside = np.asarray(metric.in_domain(pts), dtype=float).reshape(X1.shape)
+    if 0.0 < inside.mean() < 1.0:
+        ax.contour(X1, X2, inside, levels=[0.5], colors="0.3", linewidths=1.2)
+        ax.plot([], [], color="0.3", lw=1.2, label="domain (slice)")
+        return "domain (slice)"
+    return None
+
+
 def plot_simulations(
     metric: Any, results: list[Any], path: str | os.PathLike[str], target: str
 ) -> Path:
-    """Plot tracking errors and the first two states of each run."""
+    """Plot each run against what the certificate promises for it.
+
+    Four panels: the Riemannian energy ``E(t)`` against its certified
+    envelope ``E(t0) exp(-2 LAMBDA (t - t0))`` (log scale; the quantity the
+    theorem is about); the Euclidean error ``|x - x*|`` against its bound
+    ``sqrt(ALPHA2 / ALPHA1) |e(t0)| exp(-LAMBDA (t - t0))``; the inputs ``u``
+    and ``u_ref``; and the states in the plane of the first two (or ``x(t)``
+    for one state) with the domain's boundary. Each run has its own colour
+    and its own bounds. Stretches where the guarantee does not apply (the
+    path outside the domain, or no feedback) are shaded, and the bounds are
+    not drawn there: each restarts, at ``t0``, where such a stretch ends.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     plt = _pyplot()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-    names = metric.STATE_NAMES
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    ax_e, ax_err, ax_u, ax_ph = axes.ravel()
+    names, inputs = metric.STATE_NAMES, tuple(getattr(metric, "INPUT_NAMES", ()))
+    lam = float(metric.LAMBDA)
+    cond = None if metric.ALPHA2 is None else float(np.sqrt(metric.ALPHA2 / metric.ALPHA1))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    any_outside = False
     for k, res in enumerate(results):
-        err = np.maximum(res.tracking_error, 1e-16)
-        ax1.semilogy(res.timepts, err, label=f"run {k + 1}")
+        c = colors[k % len(colors)]
+        t = res.timepts
+        ok = guarantee_flags(metric, res)
+        any_outside |= not ok.all()
+        energy = riemannian_energy(metric, res)
+        err = np.asarray(res.tracking_error, float)
+        pos = 1e-16
+        ax_e.semilogy(t, np.maximum(energy, pos), color=c)
+        ax_e.semilogy(t, _envelope(energy, t, 2.0 * lam, ok), "--", color=c, lw=1)
+        ax_err.semilogy(t, np.maximum(err, pos), color=c)
+        if cond is not None:
+            ax_err.semilogy(t, cond * _envelope(err, t, lam, ok), "--", color=c, lw=1)
+        for axis in (ax_e, ax_err, ax_u):
+            _shade(axis, t, ok, c)
+        styles = ("-", "-.", ":")
+        for q in range(res.inputs.shape[1]):
+            ls = styles[q % len(styles)]
+            ax_u.plot(t, res.inputs[:, q], ls, color=c, drawstyle="steps-post")
+            ax_u.plot(t, res.reference.inputs[:, q], ls, color="k", lw=0.8, drawstyle="steps-post")
         if metric.NSTATES >= 2:
-            ax2.plot(res.states[:, 0], res.states[:, 1], label=f"run {k + 1}")
-            ax2.plot(res.states[0, 0], res.states[0, 1], "o", color=ax2.lines[-1].get_color())
+            ax_ph.plot(res.states[:, 0], res.states[:, 1], color=c)
+            ax_ph.plot(res.states[0, 0], res.states[0, 1], "o", color=c)
+            for a, b in _stretches(~ok):  # shaded like the time plots
+                seg = res.states[a : b + 1]
+                ax_ph.plot(seg[:, 0], seg[:, 1], color=c, lw=6, alpha=0.2, solid_capstyle="butt")
         else:
-            ax2.plot(res.timepts, res.states[:, 0])
-    if results:
-        r0 = results[0]
-        e0 = max(float(r0.tracking_error[0]), 1e-12)
-        cond = 1.0 if metric.ALPHA2 is None else np.sqrt(metric.ALPHA2 / metric.ALPHA1)
-        ax1.semilogy(
-            r0.timepts,
-            cond * e0 * np.exp(-metric.LAMBDA * r0.timepts),
-            "k--",
-            lw=0.8,
-            label="rate LAMBDA (run 1)",
+            ax_ph.plot(t, res.states[:, 0], color=c)
+    run_handles = [
+        Line2D(
+            [],
+            [],
+            color=colors[k % len(colors)],
+            label=f"run {k + 1}: x0 = " + "(" + ", ".join(f"{v:.3g}" for v in res.states[0]) + ")",
         )
-        if metric.NSTATES >= 2:
-            ax2.plot(r0.reference.states[:, 0], r0.reference.states[:, 1], "k:", label="reference")
-    ax1.set(xlabel="t", ylabel="|x - x*|", title=f"tracking error toward {target}")
-    if results:
-        ax1.legend(fontsize=8)
-    if metric.NSTATES >= 2:
-        ax2.set(xlabel=names[0], ylabel=names[1], title="closed-loop states")
+        for k, res in enumerate(results)
+    ]
+    style = [
+        Line2D([], [], color="0.4", label="simulated"),
+        Line2D([], [], color="0.4", ls="--", lw=1, label="certified bound (same colour)"),
+    ]
+    if any_outside:
+        style.append(Patch(color="0.4", alpha=0.25, label="guarantee does not apply"))
+    ax_e.legend(handles=run_handles + style, fontsize=7, loc="lower left")
+    ax_e.set(
+        xlabel="t [s]",
+        ylabel=r"$E = d(x, x^*)^2$",
+        title="Riemannian energy; dashed: certified\n"
+        + rf"$E(t_0)\,e^{{-2\lambda (t - t_0)}}$, $\lambda$ = {lam:.3g}",
+    )
+    bound = (
+        "Euclidean error; dashed: certified\n"
+        + r"$\sqrt{\alpha_2/\alpha_1}\,|e(t_0)|\,e^{-\lambda (t - t_0)}$, "
+        + rf"$\sqrt{{\alpha_2/\alpha_1}}$ = {cond:.3g}"
+        if cond is not None
+        else "Euclidean error\n(ALPHA2 unbounded: no certified bound)"
+    )
+    ax_err.set(xlabel="t [s]", ylabel=r"$|x - x^*|$", title=bound)
+    if metric.NINPUTS:
+        labels = ", ".join(
+            f"{name} ({('solid', 'dash-dot', 'dotted')[q % 3]})" for q, name in enumerate(inputs)
+        )
+        ax_u.plot([], [], color="k", lw=0.8, label="u_ref (black)")
+        ax_u.legend(fontsize=7)
+        ax_u.set(xlabel="t [s]", ylabel=labels or "u", title="input u (run colour) and u_ref")
     else:
-        ax2.set(xlabel="t", ylabel=names[0], title="closed-loop state")
+        ax_u.text(
+            0.5,
+            0.5,
+            "no inputs: contraction analysis",
+            ha="center",
+            va="center",
+            transform=ax_u.transAxes,
+        )
+        ax_u.set(xlabel="t [s]", title="input")
+    if metric.NSTATES >= 2:
+        ref = results[0].reference.states if results else None
+        if ref is not None and np.ptp(ref[:, :2], axis=0).max() > 0:
+            ax_ph.plot(ref[:, 0], ref[:, 1], "k:", label=f"reference ({target})")
+        elif ref is not None:
+            ax_ph.plot(ref[0, 0], ref[0, 1], "k*", ms=9, label=f"reference ({target})")
+        _draw_domain(ax_ph, metric, 0, 1)
+        rest = f" (projection of {metric.NSTATES} states)" if metric.NSTATES > 2 else ""
+        ax_ph.legend(fontsize=7)
+        ax_ph.set(xlabel=names[0], ylabel=names[1], title=f"closed-loop states{rest}")
+    else:
+        d = metric.DOMAIN
+        if d.get("kind") == "box":
+            for b in (d["lower"][0], d["upper"][0]):
+                ax_ph.axhline(b, color="0.3", lw=1.2)
+        ax_ph.set(xlabel="t [s]", ylabel=names[0], title="closed-loop state")
+    fig.suptitle(f"tracking {target}", fontsize=10)
     fig.tight_layout()
     try:
         return atomic_savefig(fig, path)
@@ -247,13 +438,26 @@ def _plot_eigenvalues(metric: Any, path: Path) -> Path:
     ax.axvline(metric.ALPHA1, color="k", ls="--", label="ALPHA1")
     if metric.ALPHA2 is not None:
         ax.axvline(metric.ALPHA2, color="r", ls="--", label="ALPHA2")
-    ax.set(xlabel="eigenvalue", ylabel="samples", title=f"W(x) on {len(pts)} domain samples")
+    ax.set(
+        xlabel="eigenvalue of the dual metric W(x)",
+        ylabel="number of samples",
+        title=f"W(x) on {len(pts)} domain samples (certified: ALPHA1 I <= W <= ALPHA2 I)",
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     try:
         return atomic_savefig(fig, path)
     finally:
         plt.close(fig)
+
+
+def _constant_metric(metric: Any) -> bool:
+    """Whether ``W`` takes one value at a few states of the domain (a constant metric)."""
+    pts = sample_domain(metric, count=64, seed=1)
+    if len(pts) < 2:
+        return False
+    W = np.asarray(metric.W(pts), float)
+    return bool(np.allclose(W, W[0], rtol=1e-12, atol=1e-14))
 
 
 def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
@@ -274,26 +478,79 @@ def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
     if inside.any():
         margin[inside] = contraction_margin(metric, pts[inside])
     worst = float(np.nanmax(margin)) if inside.any() else float("nan")
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    if n >= 2:
-        mesh = ax.pcolormesh(X1, X2, margin.reshape(X1.shape), shading="auto", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label="max eigenvalue of C(x)")
-        names = metric.STATE_NAMES
-        rest = ", ".join(f"{names[k]} = {center[k]:.3g}" for k in range(n) if k not in (i, j))
-        ax.set(
-            xlabel=names[i],
-            ylabel=names[j],
-            title=_margin_name(metric) + (f" ({rest})" if rest else ""),
+    best = float(np.nanmin(margin)) if inside.any() else float("nan")
+    eps = float(metric.EPS)
+    label = "max eigenvalue of the contraction matrix C(x)"
+    flat = inside.any() and worst - best <= 1e-9 * max(1.0, abs(worst))
+    note = None
+    if flat:
+        note = (
+            "flat because the metric is constant:\nW (degree 0), rho and the Jacobian A"
+            "\ndo not depend on x, so neither does C(x)"
+            if _constant_metric(metric)
+            else "flat: C(x) does not depend on x on this slice"
         )
+    names = metric.STATE_NAMES
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    rest = ", ".join(f"{names[k]} = {center[k]:.3g}" for k in range(n) if k not in (i, j))
+    where = "global domain, shown on a box" if metric.DOMAIN.get("kind") == "global" else ""
+    title = _margin_name(metric) + (f" ({rest})" if rest else "")
+    if n >= 2:
+        grid = margin.reshape(X1.shape)
+        spread = max(abs(worst), eps) * 0.05 if flat else 0.0
+        mesh = ax.pcolormesh(
+            X1,
+            X2,
+            grid,
+            shading="auto",
+            cmap="viridis",
+            # The scale reaches -EPS, so the gap to the certified bound shows.
+            vmin=best - spread if inside.any() else None,
+            vmax=max(worst, -eps) + spread if inside.any() else None,
+        )
+        bar = fig.colorbar(mesh, ax=ax, label=label)
+        bar.ax.axhline(-eps, color="r", lw=3)
+        if not flat and np.nanmin(grid) <= -eps <= np.nanmax(grid):
+            ax.contour(X1, X2, grid, levels=[-eps], colors="r", linewidths=1.5)
+        ax.set(xlabel=names[i], ylabel=names[j])
     else:
-        ax.plot(g1, margin)
-        ax.axhline(-metric.EPS, color="k", ls="--", label="-EPS")
-        ax.set(xlabel=metric.STATE_NAMES[0], ylabel="max eigenvalue of C(x)")
+        ax.plot(g1, margin, label=label)
+        ax.axhline(-eps, color="r", ls="--", label=f"-EPS = {-eps:.3g} (certified upper bound)")
+        ax.set(xlabel=names[0], ylabel=label)
+        ax.legend(fontsize=8)
+    subtitle = "; ".join(filter(None, [f"certified <= -EPS = {-eps:.3g} (red)", where]))
+    ax.set_title(f"{title}\n{subtitle}", fontsize=10)
+    if note:
+        ax.text(
+            0.5,
+            0.5,
+            note,
+            ha="center",
+            va="center",
+            fontsize=9,
+            wrap=True,
+            transform=ax.transAxes,
+            bbox={"facecolor": "white", "alpha": 0.85},
+        )
     fig.tight_layout()
     try:
         return atomic_savefig(fig, path), worst
     finally:
         plt.close(fig)
+
+
+def _run_lines(metric: Any, results: list[Any]) -> list[str]:
+    """One markdown line per run: its errors and the steps outside the guarantee."""
+    lines = []
+    for k, res in enumerate(results, 1):
+        ok = guarantee_flags(metric, res)
+        lines.append(
+            f"- run {k} from {[round(v, 6) for v in res.states[0].tolist()]}: error "
+            f"{res.tracking_error[0]:.3g} -> {res.tracking_error[-1]:.3g}; "
+            f"{int((~ok).sum())} of {ok.size} steps outside the guarantee, "
+            f"{res.fallback_count} fallback(s)"
+        )
+    return lines
 
 
 def _margin_name(metric: Any) -> str:
@@ -422,8 +679,15 @@ def write_report(
         "",
         "## Closed-loop simulation",
         "",
-        f"Runtime `CCMController` tracking {target} from {len(results)} initial states; "
-        "the dashed line is the certified rate.",
+        f"Runtime `CCMController` tracking {target} from {len(results)} initial states. "
+        "Per run (one colour each): the Riemannian energy E(t) against its certified "
+        "envelope E(t0) exp(-2 LAMBDA (t - t0)) (log scale), the Euclidean error against "
+        "sqrt(ALPHA2/ALPHA1) |e(t0)| exp(-LAMBDA (t - t0)), the input u with u_ref, and the "
+        "states with the domain's boundary. Shaded: steps where the guarantee does not "
+        "apply (the controller's path outside the certified domain, or no feedback); the "
+        "bounds are not drawn there and restart where such a stretch ends.",
+        "",
+        *_run_lines(metric, results),
         "",
         f"![simulation]({sim_png.name})",
         "",
