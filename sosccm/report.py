@@ -31,6 +31,7 @@ __all__ = [
     "run_simulations",
     "plot_simulations",
     "guarantee_flags",
+    "certified_envelope",
     "riemannian_energy",
     "write_report",
 ]
@@ -241,7 +242,9 @@ def _stretches(flags: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def _envelope(values: np.ndarray, t: np.ndarray, rate: float, ok: np.ndarray) -> np.ndarray:
+def certified_envelope(
+    values: np.ndarray, t: np.ndarray, rate: float, ok: np.ndarray
+) -> np.ndarray:
     """``values[k] exp(-rate (t - t[k]))`` from the first sample ``k`` of each stretch of `ok`.
 
     NaN outside those stretches: after an exit from the domain nothing is
@@ -338,10 +341,10 @@ def plot_simulations(
         err = np.asarray(res.tracking_error, float)
         pos = 1e-16
         ax_e.semilogy(t, np.maximum(energy, pos), color=c)
-        ax_e.semilogy(t, _envelope(energy, t, 2.0 * lam, ok), "--", color=c, lw=1)
+        ax_e.semilogy(t, certified_envelope(energy, t, 2.0 * lam, ok), "--", color=c, lw=1)
         ax_err.semilogy(t, np.maximum(err, pos), color=c)
         if cond is not None:
-            ax_err.semilogy(t, cond * _envelope(err, t, lam, ok), "--", color=c, lw=1)
+            ax_err.semilogy(t, cond * certified_envelope(err, t, lam, ok), "--", color=c, lw=1)
         for axis in (ax_e, ax_err, ax_u):
             _shade(axis, t, ok, c)
         styles = ("-", "-.", ":")
@@ -441,7 +444,7 @@ def _plot_eigenvalues(metric: Any, path: Path) -> Path:
     ax.set(
         xlabel="eigenvalue of the dual metric W(x)",
         ylabel="number of samples",
-        title=f"W(x) on {len(pts)} domain samples (certified: ALPHA1 I <= W <= ALPHA2 I)",
+        title=f"W(x) on {len(pts)} domain samples\ncertified: ALPHA1 I <= W(x) <= ALPHA2 I",
     )
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -481,14 +484,14 @@ def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
     best = float(np.nanmin(margin)) if inside.any() else float("nan")
     eps = float(metric.EPS)
     label = "max eigenvalue of the contraction matrix C(x)"
-    flat = inside.any() and worst - best <= 1e-9 * max(1.0, abs(worst))
+    flat = inside.any() and worst - best <= 1e-6 * max(eps, abs(worst))
     note = None
     if flat:
         note = (
             "flat because the metric is constant:\nW (degree 0), rho and the Jacobian A"
             "\ndo not depend on x, so neither does C(x)"
             if _constant_metric(metric)
-            else "flat: C(x) does not depend on x on this slice"
+            else f"nearly flat: C(x) varies by {worst - best:.2g} on this slice"
         )
     names = metric.STATE_NAMES
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
@@ -504,21 +507,24 @@ def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
             grid,
             shading="auto",
             cmap="viridis",
-            # The scale reaches -EPS, so the gap to the certified bound shows.
             vmin=best - spread if inside.any() else None,
-            vmax=max(worst, -eps) + spread if inside.any() else None,
+            vmax=worst + spread if inside.any() else None,
         )
         bar = fig.colorbar(mesh, ax=ax, label=label)
-        bar.ax.axhline(-eps, color="r", lw=3)
+        drawn = bool(inside.any()) and best - spread <= -eps <= worst + spread
+        if drawn:
+            bar.ax.axhline(-eps, color="r", lw=3)
         if not flat and np.nanmin(grid) <= -eps <= np.nanmax(grid):
             ax.contour(X1, X2, grid, levels=[-eps], colors="r", linewidths=1.5)
         ax.set(xlabel=names[i], ylabel=names[j])
     else:
+        drawn = True
         ax.plot(g1, margin, label=label)
         ax.axhline(-eps, color="r", ls="--", label=f"-EPS = {-eps:.3g} (certified upper bound)")
         ax.set(xlabel=names[0], ylabel=label)
         ax.legend(fontsize=8)
-    subtitle = "; ".join(filter(None, [f"certified <= -EPS = {-eps:.3g} (red)", where]))
+    shown = "red line" if drawn else f"largest value {worst:.4g}"
+    subtitle = "; ".join(filter(None, [f"certified <= -EPS = {-eps:.3g} ({shown})", where]))
     ax.set_title(f"{title}\n{subtitle}", fontsize=10)
     if note:
         ax.text(
@@ -544,11 +550,16 @@ def _run_lines(metric: Any, results: list[Any]) -> list[str]:
     lines = []
     for k, res in enumerate(results, 1):
         ok = guarantee_flags(metric, res)
+        energy = riemannian_energy(metric, res)
+        envelope = certified_envelope(energy, res.timepts, 2.0 * float(metric.LAMBDA), ok)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = energy / envelope
+        worst = float(np.nanmax(ratio)) if np.isfinite(ratio).any() else float("nan")
         lines.append(
             f"- run {k} from {[round(v, 6) for v in res.states[0].tolist()]}: error "
             f"{res.tracking_error[0]:.3g} -> {res.tracking_error[-1]:.3g}; "
             f"{int((~ok).sum())} of {ok.size} steps outside the guarantee, "
-            f"{res.fallback_count} fallback(s)"
+            f"{res.fallback_count} fallback(s); energy at most {worst:.4g} times its envelope"
         )
     return lines
 
@@ -685,7 +696,10 @@ def write_report(
         "sqrt(ALPHA2/ALPHA1) |e(t0)| exp(-LAMBDA (t - t0)), the input u with u_ref, and the "
         "states with the domain's boundary. Shaded: steps where the guarantee does not "
         "apply (the controller's path outside the certified domain, or no feedback); the "
-        "bounds are not drawn there and restart where such a stretch ends.",
+        "bounds are not drawn there and restart where such a stretch ends. The certificate "
+        "is about the continuous-time law; the simulated control is sampled and held "
+        "(zero-order hold), so a run can cross its envelope slightly (a ratio above 1 "
+        "below).",
         "",
         *_run_lines(metric, results),
         "",

@@ -188,7 +188,7 @@ class GeodesicSolver:
         hessian: str = "newton",
         reuse_hessian: bool = True,
     ) -> None:
-        self.nstates, _ = check_metric(metric)
+        self.nstates, _ = check_metric(metric, require_inputs=False)  # W alone: no inputs needed
         degree = int(degree)
         if degree < 1:
             raise ValueError(f"degree must be at least 1, found {degree}")

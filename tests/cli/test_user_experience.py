@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from cli_helpers import run_cli
 
@@ -69,3 +70,68 @@ def test_leaving_the_domain_is_counted_and_warned(box_out):
     # --quiet: nothing at all.
     proc = run_cli("simulate", box_out / "dibox_metric.py", "--x0", "3,0", "--quiet")
     assert proc.returncode == 0 and proc.stdout == "" and proc.stderr == ""
+
+
+def test_certified_envelope_restarts_after_a_stretch_outside():
+    from sosccm.report import certified_envelope
+
+    t = np.arange(6.0)
+    values = np.array([5.0, 4.0, 3.0, 2.0, 1.0, 0.5])
+    ok = np.array([True, True, False, False, True, True])
+    env = certified_envelope(values, t, 0.5, ok)
+    np.testing.assert_allclose(env[:2], 5.0 * np.exp(-0.5 * t[:2]))
+    assert np.isnan(env[2:4]).all()  # not drawn where the guarantee does not apply
+    np.testing.assert_allclose(env[4:], 1.0 * np.exp(-0.5 * (t[4:] - 4.0)))
+
+
+def test_plots_follow_each_run_and_shade_the_exits(box_out, tmp_path):
+    from sosccm.codegen import load_metric_module
+    from sosccm.report import (
+        certified_envelope,
+        guarantee_flags,
+        plot_simulations,
+        riemannian_energy,
+        run_simulations,
+    )
+
+    metric = load_metric_module(box_out / "dibox_metric.py")
+    results, failures, target = run_simulations(metric, [[3.0, 0.0], [0.5, 0.5]], 10.0)
+    assert not failures and target == "the origin"
+    outside, inside = results
+    ok = guarantee_flags(metric, outside)
+    np.testing.assert_array_equal(ok, outside.in_domain)
+    assert not ok[0] and ok[-1] and guarantee_flags(metric, inside).all()
+    # min_norm holds dE/dt = -2 LAMBDA E at each sample while the constraint
+    # is active: inside the domain the energy follows its envelope to 1%.
+    energy = riemannian_energy(metric, inside)
+    envelope = certified_envelope(energy, inside.timepts, 2 * metric.LAMBDA, np.ones(401, bool))
+    assert np.nanmax(energy / envelope) < 1.01
+    png = plot_simulations(metric, results, tmp_path / "dibox_simulation.png", target)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    report = (box_out / "dibox_report.md").read_text()
+    assert "Riemannian energy E(t) against its certified envelope" in report
+    assert "times its envelope" in report and "steps outside the guarantee" in report
+
+
+def test_analysis_runs_get_the_geodesic_energy():
+    # Without inputs there is no controller: the energy is computed from the
+    # geodesic, and for a constant metric it is dx' M dx exactly.
+    from types import SimpleNamespace
+
+    from sosccm.report import riemannian_energy
+
+    M = np.array([[2.0, 0.5], [0.5, 1.0]])
+    W = np.linalg.inv(M)
+    metric = SimpleNamespace(
+        NSTATES=2, NINPUTS=0, LAMBDA=0.5, STATE_NAMES=("a", "b"), INPUT_NAMES=(),
+        W=lambda x: np.broadcast_to(W, np.shape(x)[:-1] + (2, 2)),
+        dW_dx=lambda x: np.zeros(np.shape(x)[:-1] + (2, 2, 2)),
+        f=lambda x: -np.asarray(x), B=lambda x: np.zeros(np.shape(x) + (0,)), rho=None,
+        in_domain=lambda x: np.ones(np.shape(x)[:-1], bool), DOMAIN={"kind": "global"},
+    )  # fmt: skip
+    states = np.array([[1.0, 0.0], [0.5, -0.5]])
+    res = SimpleNamespace(
+        energies=np.full(2, np.nan), timepts=np.array([0.0, 1.0]), states=states,
+        reference=SimpleNamespace(states=np.zeros((2, 2))), diagnostics=[None, None],
+    )  # fmt: skip
+    np.testing.assert_allclose(riemannian_energy(metric, res), [2.0, 0.5 - 0.25 + 0.25], rtol=1e-9)
