@@ -212,7 +212,10 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    progress = Progress(sys.stderr.isatty() and not args.quiet)
+    # The live timer would overwrite the solver's own lines on stderr.
+    progress = Progress(
+        sys.stderr.isatty() and not args.quiet, live=not getattr(args, "solver_log", False)
+    )
     with warnings.catch_warnings(record=True) as caught:
         status = _run(args, progress)
     if status != EXIT_USAGE:
@@ -230,7 +233,10 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace, progress: Progress) -> int:
     """Run the command of `args`; every exception becomes an exit status."""
     try:
-        return args.handler(args, progress)
+        try:
+            return args.handler(args, progress)
+        finally:
+            progress.close()  # the last phase's line is completed before any error line
     except (UsageError, SOSCCMError) as exc:
         # SystemFileError and CertificateError already name file, key and
         # problem; anything else from sosccm is an input the user can change.

@@ -5,28 +5,123 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import threading
+import time
 from collections.abc import Iterator
+from typing import TextIO
 
 __all__ = ["Progress", "stdout_to_stderr"]
 
 
 class Progress:
-    """Progress lines on stderr, shown only to a person watching.
+    """Progress on stderr, shown only to a person watching: one line per phase.
+
+    Each call starts a phase; when the next one starts (or :meth:`close` is
+    called) the line of the previous phase is completed with its elapsed
+    time. With `live`, the current phase's line is redrawn in place with
+    the time elapsed so far (about four times a second, from a daemon
+    thread: the solvers release the interpreter while they work), so a
+    20-second solve shows a running clock instead of nothing.
 
     Parameters
     ----------
     enabled : bool
         Print at all; the CLI passes ``stderr.isatty() and not --quiet`` so
         logs and pipes stay clean.
+    live : bool, optional
+        Redraw the current line in place with a timer; default `enabled`.
+        The CLI turns it off with ``--solver-log`` (the solver's own lines
+        would be overwritten).
+    stream : file, optional
+        Where to write; default ``sys.stderr`` at the time of each write.
     """
 
-    def __init__(self, enabled: bool) -> None:
+    #: Seconds between redraws of the live line.
+    INTERVAL = 0.25
+
+    def __init__(self, enabled: bool, live: bool | None = None, stream: TextIO | None = None):
         self.enabled = enabled
+        self.live = enabled if live is None else bool(live and enabled)
+        self._stream = stream
+        self._lock = threading.Lock()
+        self._phase: tuple[str, float] | None = None
+        self._wake = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._drawn = False  # whether an unfinished live line is on the screen
+        self.started = time.perf_counter()
+
+    @property
+    def stream(self) -> TextIO:
+        """The stream written to."""
+        return self._stream or sys.stderr
 
     def __call__(self, message: str) -> None:
-        """Print one progress line."""
-        if self.enabled:
-            print(f"sosccm: {message}", file=sys.stderr, flush=True)
+        """Start a phase: complete the previous phase's line and show `message`."""
+        if not self.enabled:
+            return
+        with self._lock:
+            self._finish()
+            self._phase = (message, time.perf_counter())
+            if self.live:
+                self._draw()
+        if self.live and self._thread is None:
+            self._thread = threading.Thread(target=self._tick, name="sosccm-progress", daemon=True)
+            self._thread.start()
+
+    def note(self, message: str) -> None:
+        """Print a line inside the current phase (e.g. a row of a search's step table)."""
+        if not self.enabled:
+            return
+        with self._lock:
+            self._clear()
+            self._write(f"sosccm: {message}\n")
+            if self.live and self._phase is not None:
+                self._draw()
+
+    def close(self) -> None:
+        """Complete the current phase's line and stop the timer (idempotent)."""
+        if not self.enabled:
+            return
+        with self._lock:
+            self._finish()
+            thread, self._thread = self._thread, None
+        if thread is not None:
+            self._wake.set()
+            thread.join(timeout=1.0)
+            self._wake.clear()
+
+    # -- pieces (called with the lock held) ----------------------------------
+
+    def _write(self, text: str) -> None:
+        self.stream.write(text)
+        self.stream.flush()
+
+    def _clear(self) -> None:
+        if self._drawn:
+            self._write("\r\x1b[K")  # back to the start of the line, erase it
+            self._drawn = False
+
+    def _draw(self) -> None:
+        message, start = self._phase
+        self._clear()
+        self._write(f"sosccm: {message} ... {time.perf_counter() - start:.1f} s")
+        self._drawn = True
+
+    def _finish(self) -> None:
+        if self._phase is None:
+            return
+        message, start = self._phase
+        self._phase = None
+        self._clear()
+        self._write(f"sosccm: {message} ({time.perf_counter() - start:.1f} s)\n")
+
+    def _tick(self) -> None:
+        while not self._wake.wait(self.INTERVAL):
+            with self._lock:
+                if self._thread is None:
+                    return
+                if self._phase is not None:
+                    self._draw()
 
 
 @contextlib.contextmanager

@@ -30,8 +30,10 @@ class UsageError(Exception):
     """Bad input the user can fix: printed as one line, exit status 2."""
 
 
-def _emit(args, summary: dict[str, Any], text: str) -> None:
+def _emit(args, summary: dict[str, Any], text: str, progress: _io.Progress | None = None) -> None:
     # --json keeps stdout machine-readable; the text then goes to stderr.
+    if progress is not None:
+        progress.close()  # the live line ends before the summary starts
     if args.json:
         json.dump(summary, sys.stdout, indent=1, default=str)
         sys.stdout.write("\n")
@@ -61,21 +63,43 @@ def _prepare_outdir(path: str) -> Path:
 def _solve(spec, args, progress):
     from sosccm.ccm import synthesize
 
-    progress(f"building the SOS program for {spec.name!r}")
     options = spec.to_options()
     if args.solver_log:
         options = spec.to_options(solver_options={**options.solver_options, "verbose": True})
     search = options.lam_search
     if search is not None:
-        progress(f"bisecting on lambda in ({search.lower:g}, {search.upper:g}], tol {search.tol:g}")
-    else:
-        progress(f"solving with {options.solver} (lambda = {options.lam:g}) and verifying")
-    with _io.stdout_to_stderr(args.solver_log):
-        return synthesize(
-            spec.to_system(),
-            options,
-            progress=lambda step: progress(f"  lambda = {step['lambda']:.6g}: {step['status']}"),
+        progress(
+            f"{spec.name}: bisecting on lambda in ({search.lower:g}, {search.upper:g}], "
+            f"tol {search.tol:g}, with {options.solver}"
         )
+        progress.note(SEARCH_TABLE_HEADER)
+    else:
+        progress(
+            f"{spec.name}: building and solving the SOS program with {options.solver} "
+            f"(lambda = {options.lam:g}), then verifying"
+        )
+    start, steps = time.perf_counter(), []
+
+    def on_step(step: dict[str, Any]) -> None:
+        steps.append(step)
+        progress.note(search_table_row(len(steps), step, time.perf_counter() - start))
+
+    with _io.stdout_to_stderr(args.solver_log):
+        return synthesize(spec.to_system(), options, progress=on_step)
+
+
+#: The header of the step table of a rate search (progress lines).
+SEARCH_TABLE_HEADER = f"  {'step':>4}  {'lambda':>10}  {'status':<12}  {'solve':>8}  {'elapsed':>8}"
+
+
+def search_table_row(index: int, step: dict[str, Any], elapsed: float) -> str:
+    """One row of the step table: step number, rate, verdict, solve and elapsed seconds."""
+    solve = step.get("solve")
+    solve_text = "-" if solve is None else f"{solve:.2f} s"
+    return (
+        f"  {index:>4}  {step['lambda']:>10.6g}  {step['status']:<12}  {solve_text:>8}  "
+        f"{elapsed:>6.1f} s"
+    )
 
 
 def _summary(spec, result) -> dict[str, Any]:
@@ -129,8 +153,23 @@ def _human(summary: dict[str, Any]) -> str:
             f"  sizes: {sizes.get('variables')} variables, Gram blocks {sizes.get('gram_blocks')}, "
             f"{sizes.get('equality_rows')} equality rows"
         )
-    times = summary.get("times") or {}
-    if times:
+    times = dict(summary.get("times") or {})
+    steps = (summary.get("search") or {}).get("steps") or []
+    if steps:
+        # The build/solve/verify times are those of the step that was shipped;
+        # the search as a whole is what the user waited for.
+        solves = sum(step.get("solve") or 0.0 for step in steps)
+        lines.append(
+            f"  search: {len(steps)} step{'s' * (len(steps) != 1)} in {times.pop('total', float('nan')):.3f} s "
+            f"(solves {solves:.3f} s in all); best lambda = {summary['lambda']:.6g}"
+        )
+        command = times.pop("command", None)
+        lines.append(
+            "  times of the shipped step: " + ", ".join(f"{k} {v:.3f} s" for k, v in times.items())
+        )
+        if command is not None:
+            lines.append(f"  total time of the command: {command:.3f} s")
+    elif times:
         lines.append("  times: " + ", ".join(f"{k} {v:.3f} s" for k, v in times.items()))
     lines += [f"  warning: {w}" for w in summary.get("warnings") or ()]
     files = summary.get("files") or {}
@@ -179,7 +218,7 @@ def synth(args, progress: _io.Progress) -> int:
             " (no files written; pass --unverified to write them labelled unverified)"
         )
     summary["times"] = dict(summary["times"], command=time.perf_counter() - start)
-    _emit(args, summary, _human(summary))
+    _emit(args, summary, _human(summary), progress)
     return 0 if summary["verified"] else 1
 
 
@@ -216,8 +255,9 @@ def verify(args, progress: _io.Progress) -> int:
         raise UsageError(f"{args.certificate}: {exc}") from None
     summary = {"command": "verify", "certificate": args.certificate, **report.to_dict()}
     if module is not None:
+        progress.close()
         return _verify_module(args, doc, report, summary)
-    _emit(args, summary, report.summary())
+    _emit(args, summary, report.summary(), progress)
     return 0 if report.proved else 1
 
 
@@ -344,7 +384,7 @@ def simulate(args, progress: _io.Progress) -> int:
         lines += [f"    fallback ({k}x): {reason}" for reason, k in r["fallback_reasons"].items()]
     lines += [f"  FAILED {line}" for line in failures]
     lines.append(f"  wrote plot: {out}")
-    _emit(args, summary, "\n".join(lines))
+    _emit(args, summary, "\n".join(lines), progress)
     if not args.quiet:
         for k, r in enumerate(runs, 1):
             if r["outside_domain_steps"] or r["fallbacks"]:
@@ -471,7 +511,7 @@ def export(args, progress: _io.Progress) -> int:
         text = (
             report.summary() + "\nnot proved: nothing exported (pass --unverified to export anyway)"
         )
-        _emit(args, summary, text)
+        _emit(args, summary, text, progress)
         return 1
     try:
         source = generate_metric_module(cert, report)  # refuses hostile values before any write
@@ -502,5 +542,5 @@ def export(args, progress: _io.Progress) -> int:
         + [f"  wrote {k}: {v}" for k, v in summary["files"].items()]
         + [f"  use: from sosccm_runtime import CCMController; import {module.stem}"]
     )
-    _emit(args, summary, text)
+    _emit(args, summary, text, progress)
     return 0 if report.proved else 1
