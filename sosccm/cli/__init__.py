@@ -151,7 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--output",
         default=None,
         metavar="PLOT.png",
-        help="plot file (default: next to the module, <stem>_simulation.png)",
+        help="plot file (default: <name>_simulation.png next to <name>_metric.py, the name "
+        "synth gives the report's simulation plot, which is replaced)",
     )
     p.add_argument(
         "--disturbance-bound",
@@ -175,10 +176,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a numpy-only standalone bundle",
         description="Verify CERT.json and write DIR/<name>_metric.py plus "
         "DIR/sosccm_runtime/ (a copy of sosccm.runtime): with DIR on sys.path, "
-        "'from sosccm_runtime import CCMController' works with numpy alone.",
+        "'from sosccm_runtime import CCMController' works with numpy alone. "
+        "DIR is the second argument or --standalone DIR.",
     )
     p.add_argument("certificate", metavar="CERT.json")
-    p.add_argument("--standalone", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "directory", nargs="?", default=None, metavar="DIR", help="output directory of the bundle"
+    )
+    p.add_argument(
+        "--standalone",
+        default=None,
+        metavar="DIR",
+        help="the output directory, as an option (the same as DIR; kept for older scripts)",
+    )
     p.add_argument(
         "--unverified",
         action="store_true",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -18,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from sosccm.codegen import load_metric_module
-from sosccm.errors import CertificateError
+from sosccm.errors import CertificateError, SOSCCMError
 from sosccm.limits import MAX_LIST_LENGTH, MAX_MAGNITUDE, MAX_SIMULATION_STEPS
 
 from . import _io
@@ -181,12 +182,49 @@ def _human(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _head(path: str, size: int = 4096) -> str:
+    """The first `size` bytes of a file as text ("" if it cannot be read)."""
+    try:
+        with open(path, "rb") as stream:
+            return stream.read(size).decode("utf-8", errors="replace")
+    except OSError:
+        return ""
+
+
+def looks_like_certificate(path: str) -> bool:
+    """Whether `path` is named or starts like a certificate file (a JSON object with its keys)."""
+    head = _head(path)
+    keys = ('"constraints"', '"sha256"', '"format"', '"metric"')
+    return os.path.basename(path).lower().endswith(".cert.json") or (
+        head.lstrip().startswith("{") and any(key in head for key in keys)
+    )
+
+
+def looks_like_system_file(path: str) -> bool:
+    """Whether `path` is named or starts like a YAML system file."""
+    name = os.path.basename(path).lower()
+    head = _head(path)
+    return name.endswith((".yaml", ".yml")) or (
+        not head.lstrip().startswith("{")
+        and re.search(r"^(states|dynamics)\s*:", head, re.MULTILINE) is not None
+    )
+
+
 def synth(args, progress: _io.Progress) -> int:
     """``sosccm synth``: find, prove and ship a metric."""
     from sosccm.pipeline import OutputDirectoryError, write_outputs
     from sosccm.systemfile import apply_overrides, load_system_file
 
-    spec = apply_overrides(load_system_file(args.system), args.set or ())
+    try:
+        spec = load_system_file(args.system)
+    except SOSCCMError as exc:
+        if looks_like_certificate(args.system):
+            raise UsageError(
+                f"{exc} (this looks like a certificate, not a system file: use "
+                f"'sosccm verify {args.system}' to check it, or 'sosccm export' to use it)"
+            ) from None
+        raise
+    spec = apply_overrides(spec, args.set or ())
     output = f"out/{spec.name}" if args.output is None else args.output
     if not output:
         raise UsageError("-o: the output directory is empty text; name a directory")
@@ -237,6 +275,11 @@ def _read_certificate(path: str):
     try:
         return read_document(path)
     except CertificateError as exc:
+        if looks_like_system_file(path):
+            raise UsageError(
+                f"{exc} (this is a system file, not a certificate: use 'sosccm synth {path}' "
+                "to find and prove a metric for it)"
+            ) from None
         raise UsageError(str(exc)) from None
 
 
@@ -253,12 +296,24 @@ def verify(args, progress: _io.Progress) -> int:
         report = check(doc)
     except CertificateError as exc:
         raise UsageError(f"{args.certificate}: {exc}") from None
-    summary = {"command": "verify", "certificate": args.certificate, **report.to_dict()}
+    summary = {"command": "verify", "certificate": args.certificate, **verify_fields(report)}
     if module is not None:
         progress.close()
         return _verify_module(args, doc, report, summary)
     _emit(args, summary, report.summary(), progress)
     return 0 if report.proved else 1
+
+
+def verify_fields(report) -> dict[str, Any]:
+    """The verification report under the names every command's JSON uses.
+
+    ``verified`` (the proof succeeded) and ``times`` (seconds per phase), as
+    in the summaries of synth, simulate and export; the library's
+    ``VerificationReport.to_dict`` says ``proved`` and ``time``.
+    """
+    fields = report.to_dict()
+    proved, seconds = fields.pop("proved"), fields.pop("time")
+    return {"verified": proved, **fields, "times": {"verify": seconds}}
 
 
 def _verify_module(args, doc, report, summary: dict[str, Any]) -> int:
@@ -491,6 +546,18 @@ def _runtime_dir() -> Path:
     return Path(sosccm.runtime.__file__).parent
 
 
+def _export_directory(args) -> str:
+    """The bundle's directory: the positional DIR or ``--standalone DIR`` (not two different)."""
+    given = [d for d in (args.directory, args.standalone) if d is not None]
+    if not given:
+        raise UsageError("export: name the output directory: sosccm export CERT.json DIR")
+    if len(given) == 2 and given[0] != given[1]:
+        raise UsageError(
+            f"export: two output directories, {given[0]!r} and --standalone {given[1]!r}; give one"
+        )
+    return given[0]
+
+
 def export(args, progress: _io.Progress) -> int:
     """``sosccm export --standalone``: module plus a copy of the runtime."""
     from sosccm._files import atomic_write_text
@@ -499,6 +566,7 @@ def export(args, progress: _io.Progress) -> int:
     from sosccm.pipeline import replace_directory
     from sosccm.verify import check
 
+    directory = _export_directory(args)
     doc = _read_certificate(args.certificate)
     try:
         cert = load_certificate(doc)
@@ -517,7 +585,7 @@ def export(args, progress: _io.Progress) -> int:
         source = generate_metric_module(cert, report)  # refuses hostile values before any write
     except CertificateError as exc:
         raise UsageError(f"{args.certificate}: {exc}") from None
-    outdir = _prepare_outdir(args.standalone)
+    outdir = _prepare_outdir(directory)
     module = outdir / f"{module_name(cert)}.py"
     atomic_write_text(module, source)
     # The runtime imports only relative modules and numpy, so a plain copy

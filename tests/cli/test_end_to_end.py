@@ -42,7 +42,7 @@ def test_certificate_verifies_through_the_cli(di_out):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "PROVED" in proc.stdout
     proc = run_cli("verify", di_out / f"{NAME}.cert.json", "--json")
-    assert json.loads(proc.stdout)["proved"] is True
+    assert json.loads(proc.stdout)["verified"] is True
 
 
 def test_module_imports_and_w_is_positive_definite(di_out):

@@ -135,3 +135,80 @@ def test_analysis_runs_get_the_geodesic_energy():
         reference=SimpleNamespace(states=np.zeros((2, 2))), diagnostics=[None, None],
     )  # fmt: skip
     np.testing.assert_allclose(riemannian_energy(metric, res), [2.0, 0.5 - 0.25 + 0.25], rtol=1e-9)
+
+
+def test_simulate_writes_the_file_name_synth_uses(box_out):
+    synth_plots = json.loads((box_out / "synth.json").read_text())["files"]["plots"]
+    assert str(box_out / "dibox_simulation.png") in synth_plots
+    before = (box_out / "dibox_simulation.png").stat().st_mtime_ns
+    proc = run_cli("simulate", box_out / "dibox_metric.py", "--horizon", "2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["plot"] == str(box_out / "dibox_simulation.png")
+    assert (box_out / "dibox_simulation.png").stat().st_mtime_ns > before
+    assert not list(box_out.glob("*_metric_simulation.png"))
+
+
+def test_json_keys_have_no_spaces_and_one_name_per_thing(box_out, tmp_path):
+    documents = {"synth": json.loads((box_out / "synth.json").read_text())}
+    for name, args in {
+        "verify": ["verify", box_out / "dibox.cert.json", "--json"],
+        "verify_module": [
+            "verify", box_out / "dibox.cert.json", "--module", box_out / "dibox_metric.py",
+            "--json",
+        ],
+        "simulate": ["simulate", box_out / "dibox_metric.py", "--horizon", "1", "--json",
+                     "-o", tmp_path / "s.png"],
+        "export": ["export", box_out / "dibox.cert.json", tmp_path / "bundle", "--json"],
+    }.items():  # fmt: skip
+        proc = run_cli(*args)
+        assert proc.returncode == 0, proc.stderr
+        documents[name] = json.loads(proc.stdout)
+    for name, doc in documents.items():
+        spaced = [(where, key) for where, key in _keys(doc) if " " in key]
+        assert not spaced, (name, spaced)
+        # One spelling: "verified" for the verdict, "times" for the seconds.
+        assert doc["verified"] is True, name
+        assert "proved" not in doc and "time" not in doc, name
+    assert set(documents["verify"]["times"]) == {"verify"}
+    assert documents["verify"]["times"]["verify"] > 0
+    assert {"build", "solve", "verify", "total", "command"} <= set(documents["synth"]["times"])
+
+
+def test_the_wrong_command_for_a_file_gets_a_hint(box_out, tmp_path):
+    proc = run_cli("verify", box_out.parent / "dibox.yaml")
+    assert proc.returncode == 2
+    assert "this is a system file, not a certificate: use 'sosccm synth" in proc.stderr
+    proc = run_cli("export", box_out.parent / "dibox.yaml", tmp_path / "b")
+    assert proc.returncode == 2 and "use 'sosccm synth" in proc.stderr
+    proc = run_cli("synth", box_out / "dibox.cert.json", "-o", tmp_path / "o")
+    assert proc.returncode == 2
+    assert "this looks like a certificate, not a system file: use 'sosccm verify" in proc.stderr
+    # Whatever the file is called: the content decides too.
+    renamed = tmp_path / "system.txt"
+    renamed.write_text(BOX_SYSTEM)
+    proc = run_cli("verify", renamed)
+    assert proc.returncode == 2 and "use 'sosccm synth" in proc.stderr
+    # A plain bad certificate gets no such hint.
+    broken = tmp_path / "broken.cert.json"
+    broken.write_text("{")
+    proc = run_cli("verify", broken)
+    assert proc.returncode == 2 and "invalid JSON" in proc.stderr and "synth" not in proc.stderr
+
+
+def test_export_takes_the_directory_as_an_argument_or_an_option(box_out, tmp_path):
+    cert = box_out / "dibox.cert.json"
+    for args, where in (
+        ([tmp_path / "positional"], "positional"),
+        (["--standalone", tmp_path / "option"], "option"),
+    ):
+        proc = run_cli("export", cert, *args, "--json")
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads(proc.stdout)["files"]["module"] == str(
+            tmp_path / where / "dibox_metric.py"
+        )
+        assert (tmp_path / where / "sosccm_runtime" / "controller.py").is_file()
+    proc = run_cli("export", cert)
+    assert proc.returncode == 2 and "name the output directory" in proc.stderr
+    proc = run_cli("export", cert, tmp_path / "a", "--standalone", tmp_path / "b")
+    assert proc.returncode == 2 and "two output directories" in proc.stderr
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

@@ -282,7 +282,7 @@ def test_module_of_an_unproved_certificate(certificate_documents, tmp_path, caps
     module = write_metric_module(load_certificate(doc), tmp_path / "m.py")
     assert main(["verify", str(cert_path), "--module", str(module), "--json", "-q"]) == 1
     summary = json.loads(capsys.readouterr().out)
-    assert summary["proved"] is False and summary["module"]["matches"] is True
+    assert summary["verified"] is False and summary["module"]["matches"] is True
     assert summary["module"]["labelled_verified"] is False
 
 
