@@ -18,7 +18,8 @@ class Progress:
 
     Each call starts a phase; when the next one starts (or :meth:`close` is
     called) the line of the previous phase is completed with its elapsed
-    time. With `live`, the current phase's line is redrawn in place with
+    time (without `live` it is printed when the phase starts, and again with
+    its time when it ends). With `live`, the current phase's line is redrawn in place with
     the time elapsed so far (about four times a second, from a daemon
     thread: the solvers release the interpreter while they work), so a
     20-second solve shows a running clock instead of nothing.
@@ -64,6 +65,8 @@ class Progress:
             self._phase = (message, time.perf_counter())
             if self.live:
                 self._draw()
+            else:  # said when it starts, and again with its time when it ends
+                self._write(f"sosccm: {message}\n")
         if self.live and self._thread is None:
             self._thread = threading.Thread(target=self._tick, name="sosccm-progress", daemon=True)
             self._thread.start()

@@ -42,9 +42,10 @@ def test_each_phase_line_ends_with_its_elapsed_time():
     progress.close()
     progress.close()  # idempotent
     lines = out.getvalue().splitlines()
-    assert lines[0] == "sosccm: a row"
-    assert re.fullmatch(r"sosccm: first \((0\.[0-9]) s\)", lines[1])
-    assert re.fullmatch(r"sosccm: second \(0\.0 s\)", lines[2]) and len(lines) == 3
+    assert lines[:2] == ["sosccm: first", "sosccm: a row"]
+    assert re.fullmatch(r"sosccm: first \((0\.[0-9]) s\)", lines[2])
+    assert lines[3] == "sosccm: second"
+    assert re.fullmatch(r"sosccm: second \(0\.0 s\)", lines[4]) and len(lines) == 5
 
 
 def test_the_live_line_is_redrawn_with_a_running_clock(monkeypatch):
