@@ -74,6 +74,7 @@ def write_outputs(
     simulation: Any | None = None,
     unverified: bool = False,
     progress: Callable[[str], None] | None = None,
+    units: dict[str, str] | None = None,
 ) -> Outputs:
     """Write the certificate, the generated module and the report of a result.
 
@@ -91,6 +92,9 @@ def write_outputs(
         (certificate ``verification`` null, module ``VERIFIED = False``).
     progress : callable, optional
         Called with one line per phase.
+    units : dict of str to str, optional
+        Units for the report's axis labels, by state or input name and
+        ``"t"`` (``SystemSpec.units``).
 
     Returns
     -------
@@ -127,7 +131,7 @@ def write_outputs(
     shipped = from_document(doc)
     build = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:
-        out = _write_set(build, shipped, result, report, simulation, say)
+        out = _write_set(build, shipped, result, report, simulation, say, units)
         replace_directory(build, target)
     except BaseException:
         shutil.rmtree(build, ignore_errors=True)
@@ -157,7 +161,9 @@ def _target(directory: str | os.PathLike[str]) -> Path:
     return target
 
 
-def _write_set(build: Path, cert: Any, result: Any, report: Any, simulation: Any, say) -> Outputs:
+def _write_set(
+    build: Path, cert: Any, result: Any, report: Any, simulation: Any, say, units=None
+) -> Outputs:
     name = result.system.name
     out = Outputs(directory=build, verification=report)
     out.certificate = build / f"{name}.cert.json"
@@ -166,7 +172,7 @@ def _write_set(build: Path, cert: Any, result: Any, report: Any, simulation: Any
     say("writing the report and plots")
     metric = load_metric_module(out.module)
     names = [out.certificate.name, out.module.name]
-    written = write_report(build, result, metric, report, simulation, files=names)
+    written = write_report(build, result, metric, report, simulation, files=names, units=units)
     out.plots, out.report = written[:-1], written[-1]
     manifest = {
         "certificate_sha256": out.certificate_sha256,

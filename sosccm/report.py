@@ -9,7 +9,7 @@ eigenvalue range of W on the domain, the sampled contraction margin on a
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -306,8 +306,24 @@ def _draw_domain(ax: Any, metric: Any, i: int, j: int) -> str | None:
     return None
 
 
+def _label(name: str, units: Mapping[str, str] | None) -> str:
+    """``name [unit]`` when the system file gives the unit, else `name`."""
+    unit = (units or {}).get(name)
+    return f"{name} [{unit}]" if unit else name
+
+
+def _time_label(metric: Any, units: Mapping[str, str] | None) -> str:
+    names = (*metric.STATE_NAMES, *getattr(metric, "INPUT_NAMES", ()))
+    unit = None if "t" in names else (units or {}).get("t")
+    return f"t [{unit or 's'}]"
+
+
 def plot_simulations(
-    metric: Any, results: list[Any], path: str | os.PathLike[str], target: str
+    metric: Any,
+    results: list[Any],
+    path: str | os.PathLike[str],
+    target: str,
+    units: Mapping[str, str] | None = None,
 ) -> Path:
     """Plot each run against what the certificate promises for it.
 
@@ -320,6 +336,8 @@ def plot_simulations(
     and its own bounds. Stretches where the guarantee does not apply (the
     path outside the domain, or no feedback) are shaded, and the bounds are
     not drawn there: each restarts, at ``t0``, where such a stretch ends.
+    Axes carry the `units` of the system file (by state or input name, and
+    ``"t"``; time in seconds by default).
     """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -328,6 +346,7 @@ def plot_simulations(
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
     ax_e, ax_err, ax_u, ax_ph = axes.ravel()
     names, inputs = metric.STATE_NAMES, tuple(getattr(metric, "INPUT_NAMES", ()))
+    tlabel = _time_label(metric, units)
     lam = float(metric.LAMBDA)
     cond = None if metric.ALPHA2 is None else float(np.sqrt(metric.ALPHA2 / metric.ALPHA1))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -377,7 +396,7 @@ def plot_simulations(
         style.append(Patch(color="0.4", alpha=0.25, label="guarantee does not apply"))
     ax_e.legend(handles=run_handles + style, fontsize=7, loc="lower left")
     ax_e.set(
-        xlabel="t [s]",
+        xlabel=tlabel,
         ylabel=r"$E = d(x, x^*)^2$",
         title="Riemannian energy; dashed: certified\n"
         + rf"$E(t_0)\,e^{{-2\lambda (t - t_0)}}$, $\lambda$ = {lam:.3g}",
@@ -389,14 +408,15 @@ def plot_simulations(
         if cond is not None
         else "Euclidean error\n(ALPHA2 unbounded: no certified bound)"
     )
-    ax_err.set(xlabel="t [s]", ylabel=r"$|x - x^*|$", title=bound)
+    ax_err.set(xlabel=tlabel, ylabel=r"$|x - x^*|$", title=bound)
     if metric.NINPUTS:
         labels = ", ".join(
-            f"{name} ({('solid', 'dash-dot', 'dotted')[q % 3]})" for q, name in enumerate(inputs)
+            f"{_label(name, units)} ({('solid', 'dash-dot', 'dotted')[q % 3]})"
+            for q, name in enumerate(inputs)
         )
         ax_u.plot([], [], color="k", lw=0.8, label="u_ref (black)")
         ax_u.legend(fontsize=7)
-        ax_u.set(xlabel="t [s]", ylabel=labels or "u", title="input u (run colour) and u_ref")
+        ax_u.set(xlabel=tlabel, ylabel=labels or "u", title="input u (run colour) and u_ref")
     else:
         ax_u.text(
             0.5,
@@ -406,7 +426,7 @@ def plot_simulations(
             va="center",
             transform=ax_u.transAxes,
         )
-        ax_u.set(xlabel="t [s]", title="input")
+        ax_u.set(xlabel=tlabel, title="input")
     if metric.NSTATES >= 2:
         ref = results[0].reference.states if results else None
         if ref is not None and np.ptp(ref[:, :2], axis=0).max() > 0:
@@ -416,13 +436,17 @@ def plot_simulations(
         _draw_domain(ax_ph, metric, 0, 1)
         rest = f" (projection of {metric.NSTATES} states)" if metric.NSTATES > 2 else ""
         ax_ph.legend(fontsize=7)
-        ax_ph.set(xlabel=names[0], ylabel=names[1], title=f"closed-loop states{rest}")
+        ax_ph.set(
+            xlabel=_label(names[0], units),
+            ylabel=_label(names[1], units),
+            title=f"closed-loop states{rest}",
+        )
     else:
         d = metric.DOMAIN
         if d.get("kind") == "box":
             for b in (d["lower"][0], d["upper"][0]):
                 ax_ph.axhline(b, color="0.3", lw=1.2)
-        ax_ph.set(xlabel="t [s]", ylabel=names[0], title="closed-loop state")
+        ax_ph.set(xlabel=tlabel, ylabel=_label(names[0], units), title="closed-loop state")
     fig.suptitle(f"tracking {target}", fontsize=10)
     fig.tight_layout()
     try:
@@ -463,7 +487,9 @@ def _constant_metric(metric: Any) -> bool:
     return bool(np.allclose(W, W[0], rtol=1e-12, atol=1e-14))
 
 
-def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
+def _plot_margin(
+    metric: Any, path: Path, units: Mapping[str, str] | None = None
+) -> tuple[Path, float]:
     plt = _pyplot()
     n = metric.NSTATES
     lo, hi = _bounding_box(metric)
@@ -516,12 +542,12 @@ def _plot_margin(metric: Any, path: Path) -> tuple[Path, float]:
             bar.ax.axhline(-eps, color="r", lw=3)
         if not flat and np.nanmin(grid) <= -eps <= np.nanmax(grid):
             ax.contour(X1, X2, grid, levels=[-eps], colors="r", linewidths=1.5)
-        ax.set(xlabel=names[i], ylabel=names[j])
+        ax.set(xlabel=_label(names[i], units), ylabel=_label(names[j], units))
     else:
         drawn = True
         ax.plot(g1, margin, label=label)
         ax.axhline(-eps, color="r", ls="--", label=f"-EPS = {-eps:.3g} (certified upper bound)")
-        ax.set(xlabel=names[0], ylabel=label)
+        ax.set(xlabel=_label(names[0], units), ylabel=label)
         ax.legend(fontsize=8)
     shown = "red line" if drawn else f"largest value {worst:.4g}"
     subtitle = "; ".join(filter(None, [f"certified <= -EPS = {-eps:.3g} ({shown})", where]))
@@ -583,6 +609,7 @@ def write_report(
     verification: Any | None = None,
     simulation: Any | None = None,
     files: Sequence[str] = (),
+    units: Mapping[str, str] | None = None,
 ) -> list[Path]:
     """Write ``<name>_report.md`` and its PNG plots into `outdir`.
 
@@ -600,6 +627,9 @@ def write_report(
         Initial states and horizon from the system file.
     files : sequence of str
         The other files of the output set, listed in the report.
+    units : mapping of str to str, optional
+        Units of states, inputs and ``"t"`` for the axis labels
+        (``SystemSpec.units``).
 
     Returns
     -------
@@ -610,12 +640,12 @@ def write_report(
     outdir = Path(outdir)
     name = result.system.name
     eig_png = _plot_eigenvalues(metric, outdir / f"{name}_eigenvalues.png")
-    margin_png, worst = _plot_margin(metric, outdir / f"{name}_margin.png")
+    margin_png, worst = _plot_margin(metric, outdir / f"{name}_margin.png", units)
     x0s = horizon = dt = None
     if simulation is not None:
         x0s, horizon, dt = simulation.x0, simulation.horizon, simulation.dt
     results, failures, target = run_simulations(metric, x0s, horizon or 10.0, dt)
-    sim_png = plot_simulations(metric, results, outdir / f"{name}_simulation.png", target)
+    sim_png = plot_simulations(metric, results, outdir / f"{name}_simulation.png", target, units)
     summary = {
         "verdict": str(result.status),
         "message": result.message,

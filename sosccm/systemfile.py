@@ -186,6 +186,9 @@ class SystemSpec:
         Report simulations, if requested.
     description : str or None
         Free text from the file.
+    units : dict of str to str
+        Units for plot labels, by state or input name or ``"t"`` (time),
+        e.g. ``{"x1": "rad", "t": "s"}``; only the given ones.
     source : str
         The file the spec was read from (``"<dict>"`` for dicts); ignored
         by ``==``.
@@ -201,6 +204,7 @@ class SystemSpec:
     options: CCMOptions
     simulation: SimulationSpec | None = None
     description: str | None = None
+    units: dict[str, str] = field(default_factory=dict)
     source: str = field(default="<dict>", compare=False)
 
     @property
@@ -490,6 +494,7 @@ SECTION_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "metric",
             "solver",
             "simulation",
+            "units",
         ),
     ),
     "metric": ((), tuple(METRIC_KEYS)),
@@ -794,6 +799,7 @@ class _Parser:
         simulation = None
         if data.get("simulation") is not None:
             simulation = self.simulation(data["simulation"], states, domain)
+        units = self.units(data.get("units"), (*state_names, *input_names))
         return SystemSpec(
             name=name,
             states=tuple(states.values()),
@@ -805,6 +811,7 @@ class _Parser:
             options=options,
             simulation=simulation,
             description=description,
+            units=units,
             source=self.source,
         )
 
@@ -993,6 +1000,22 @@ class _Parser:
                 where, f"settings must be numbers, booleans or strings, got {_kind(setting)}"
             )
 
+    def units(self, value: object, names: Sequence[str]) -> dict[str, str]:
+        """``units``: a label of at most 32 printable characters per state, input or ``t``."""
+        if value is None:
+            return {}
+        data = self.mapping(value, "units")
+        self.keys(data, "units", (), (*names, "t"))
+        out = {}
+        for key, unit in data.items():
+            if not isinstance(unit, str) or not unit.isprintable() or not 0 < len(unit) <= 32:
+                raise self.error(
+                    _join("units", key),
+                    f"expected a unit of 1-32 printable characters (e.g. 'rad/s'), got {_kind(unit)}",
+                )
+            out[str(key)] = unit
+        return out
+
     def simulation(
         self, value: object, states: Mapping[str, sympy.Symbol], domain: Domain
     ) -> SimulationSpec:
@@ -1113,6 +1136,8 @@ def _spec_to_dict(spec: SystemSpec) -> dict[str, Any]:
         out["simulation"] = {"x0": rows(sim.x0), "horizon": sim.horizon}
         if sim.dt is not None:
             out["simulation"]["dt"] = sim.dt
+    if spec.units:
+        out["units"] = dict(spec.units)
     return out
 
 

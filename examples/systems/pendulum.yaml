@@ -24,3 +24,4 @@ solver: {name: clarabel, max_iter: 500}
 simulation:
   x0: [[0.8, 0.0], [-0.5, 1.0]]
   horizon: 5.0
+units: {x1: rad, x2: rad/s, u: N m, t: s}

@@ -241,6 +241,7 @@ def synth(args, progress: _io.Progress) -> int:
                 simulation=spec.simulation,
                 unverified=args.unverified,
                 progress=progress,
+                units=spec.units,
             )
         except OutputDirectoryError as exc:
             raise UsageError(str(exc)) from None

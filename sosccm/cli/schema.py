@@ -105,6 +105,11 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
     "metric": {"type": ["object", "null"], "description": "the metric search"},
     "solver": {"type": ["object", "null"], "description": "the conic solver and its settings"},
     "simulation": {"type": ["object", "null"], "description": "closed-loop runs for the report"},
+    "units": {
+        "type": ["object", "null"],
+        "description": "axis-label units by state or input name, and t for time",
+        "additionalProperties": {"type": "string", "minLength": 1, "maxLength": 32},
+    },
     "metric.degree": _degree("degree of W(x)"),
     "metric.depends_on": _STATE_SUBSET,
     "metric.form": lambda: {"enum": sorted(synthesis_forms())},

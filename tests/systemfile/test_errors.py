@@ -51,7 +51,7 @@ CASES = [
         "dommain",
         "unknown key (did you mean 'domain'?); allowed keys: name, states, dynamics, "
         "description, inputs, input_matrix, disturbance_matrix, domain, metric, solver, "
-        "simulation",
+        "simulation, units",
     ),
     (
         with_("metric.lamda", 0.5),

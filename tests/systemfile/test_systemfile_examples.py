@@ -108,6 +108,24 @@ def test_van_der_pol():
     assert spec.options.depends_on == ("x1",)
 
 
+def test_units_label_states_inputs_and_time_only():
+    from sosccm.systemfile import SystemFileError
+
+    base = {"name": "u", "states": ["x"], "inputs": ["v"], "dynamics": {"x": "-x"},
+            "input_matrix": [[1]]}  # fmt: skip
+    assert parse_system_dict({**base, "units": {"x": "rad", "v": "N m", "t": "s"}}).units == {
+        "x": "rad",
+        "v": "N m",
+        "t": "s",
+    }
+    assert parse_system_dict(base).units == {}
+    with pytest.raises(SystemFileError, match=r"units\.y: unknown key.*allowed keys: x, v, t"):
+        parse_system_dict({**base, "units": {"y": "m"}})
+    for bad in ("", "x" * 33, "a\nb", 3):
+        with pytest.raises(SystemFileError, match=r"units\.x: expected a unit of 1-32 printable"):
+            parse_system_dict({**base, "units": {"x": bad}})
+
+
 def test_pendulum_uses_the_cubic_taylor_polynomial():
     spec = load("pendulum")
     x1, x2 = spec.states
@@ -154,8 +172,10 @@ def test_round_trip_of_a_full_dict():
         },
         "solver": {"name": "SCS", "max_iters": 1000, "eps_abs": 1e-6, "verbose": False},
         "simulation": {"x0": [[0.5, 0.1]], "horizon": 3, "dt": 0.01},
+        "units": {"a": "m", "v": "N", "t": "ms"},
     }
     spec = parse_system_dict(data)
+    assert spec.units == {"a": "m", "v": "N", "t": "ms"}
     a, b = spec.states
     assert spec.f == (-a + b**2 / 2, a * b)
     assert spec.B == sympy.Matrix([[1, 0], [a, 1]])
