@@ -24,4 +24,8 @@ solver: {name: clarabel, max_iter: 500}
 simulation:
   x0: [[0.8, 0.0], [-0.5, 1.0]]
   horizon: 5.0
+  # The control is sampled and held: at dt = 0.0125 s (horizon / 400) the
+  # min-norm law chatters and the energy of the first run ends 1.45 times
+  # above its certified envelope; at 0.005 s it stays on it.
+  dt: 0.005
 units: {x1: rad, x2: rad/s, u: N m, t: s}
