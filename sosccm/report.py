@@ -527,6 +527,9 @@ def _plot_margin(
     if n >= 2:
         grid = margin.reshape(X1.shape)
         spread = max(abs(worst), eps) * 0.05 if flat else 0.0
+        top = worst + spread
+        if inside.any() and 0.0 <= -eps - top <= 0.1 * (top - best + spread):
+            top = -eps  # the bound is just above the largest value: show it on the scale
         mesh = ax.pcolormesh(
             X1,
             X2,
@@ -534,10 +537,10 @@ def _plot_margin(
             shading="auto",
             cmap="viridis",
             vmin=best - spread if inside.any() else None,
-            vmax=worst + spread if inside.any() else None,
+            vmax=top if inside.any() else None,
         )
         bar = fig.colorbar(mesh, ax=ax, label=label)
-        drawn = bool(inside.any()) and best - spread <= -eps <= worst + spread
+        drawn = bool(inside.any()) and best - spread <= -eps <= top
         if drawn:
             bar.ax.axhline(-eps, color="r", lw=3)
         if not flat and np.nanmin(grid) <= -eps <= np.nanmax(grid):
