@@ -364,7 +364,7 @@ def plot_simulations(
         ax_err.semilogy(t, np.maximum(err, pos), color=c)
         if cond is not None:
             ax_err.semilogy(t, cond * certified_envelope(err, t, lam, ok), "--", color=c, lw=1)
-        for axis in (ax_e, ax_err, ax_u):
+        for axis in (ax_e, ax_err, ax_u) if metric.NINPUTS else (ax_e, ax_err):
             _shade(axis, t, ok, c)
         styles = ("-", "-.", ":")
         for q in range(res.inputs.shape[1]):

@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="initial state (repeatable; default: a few states in the domain)",
     )
     p.add_argument("--horizon", type=float, default=10.0, metavar="T", help="seconds (default 10)")
-    p.add_argument("--dt", type=float, default=None, help="control period (default T/200)")
+    p.add_argument("--dt", type=float, default=None, help="control period (default T/400)")
     p.add_argument(
         "--mode",
         choices=("geodesic", "line", "min_norm"),

@@ -421,7 +421,7 @@ def simulate(args, progress: _io.Progress) -> int:
     progress(f"simulating {len(x0s) if x0s else 'default'} initial state(s) for {args.horizon:g} s")
     results, failures, target = run_simulations(metric, x0s, args.horizon, args.dt, args.mode)
     plot_simulations(metric, results, out, target)
-    runs = [_run_summary(res) for res in results]
+    runs = [_run_summary(metric, res) for res in results]
     summary = {
         "command": "simulate",
         "module": args.module,
@@ -516,16 +516,26 @@ def simulation_plot_path(module: str | os.PathLike[str]) -> Path:
     return path.with_name(f"{stem}_simulation.png")
 
 
-def _run_summary(res) -> dict[str, Any]:
-    """The JSON record of one closed-loop run: errors and the per-step flags, counted."""
+def _run_summary(metric, res) -> dict[str, Any]:
+    """The JSON record of one closed-loop run: errors and the per-step flags, counted.
+
+    Without a controller (no inputs) the flags are the states' (and the
+    reference's) membership of the domain (``sosccm.report.guarantee_flags``).
+    """
+    from sosccm.report import guarantee_flags
+
+    guaranteed = guarantee_flags(metric, res)
+    controlled = any(d is not None for d in res.diagnostics)
     return {
         "x0": res.states[0].tolist(),
         "initial_error": float(res.tracking_error[0]),
         "final_error": float(res.tracking_error[-1]),
         "steps": int(res.timepts.size),
-        "outside_domain_steps": res.outside_domain_count,
+        "outside_domain_steps": res.outside_domain_count
+        if controlled
+        else int((~guaranteed).sum()),
         "fallbacks": res.fallback_count,
-        "unguaranteed_steps": int((~res.guaranteed).sum()),
+        "unguaranteed_steps": int((~guaranteed).sum()),
         "fallback_reasons": res.fallback_reasons(),
     }
 

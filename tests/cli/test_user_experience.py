@@ -212,3 +212,20 @@ def test_export_takes_the_directory_as_an_argument_or_an_option(box_out, tmp_pat
     proc = run_cli("export", cert, tmp_path / "a", "--standalone", tmp_path / "b")
     assert proc.returncode == 2 and "two output directories" in proc.stderr
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_runs_without_a_controller_are_flagged_by_the_states():
+    # Contraction analysis has no controller (diagnostics None): a sample is
+    # covered when the state and the reference are in the domain.
+    from types import SimpleNamespace
+
+    from sosccm.report import guarantee_flags
+
+    metric = SimpleNamespace(in_domain=lambda x: np.linalg.norm(x, axis=-1) <= 2.0)
+    res = SimpleNamespace(
+        timepts=np.arange(4.0),
+        states=np.array([[2.5, 0.0], [2.1, 0.0], [1.5, 0.0], [0.5, 0.0]]),
+        reference=SimpleNamespace(states=np.array([[0.0, 0.0], [0, 0], [0, 0], [3.0, 0]])),
+        diagnostics=[None] * 4,
+    )
+    np.testing.assert_array_equal(guarantee_flags(metric, res), [False, False, True, False])
