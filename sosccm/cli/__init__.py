@@ -17,12 +17,12 @@ import warnings
 from sosccm import __version__
 from sosccm.errors import SOSCCMError
 
-from ._io import Progress
+from ._io import Progress, solver_iterations
 from .batch import add_batch_parsers
 from .commands import UsageError, export, simulate, synth, verify
 from .schema import schema
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "Progress", "solver_iterations"]
 
 EXIT_OK, EXIT_NEGATIVE, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import sys
 import threading
 import time
 from collections.abc import Iterator
 from typing import TextIO
 
-__all__ = ["Progress", "stdout_to_stderr"]
+__all__ = ["Progress", "stdout_to_stderr", "solver_iterations", "CLARABEL_ITERATION"]
+
+#: An iteration line of Clarabel's verbose log: iteration, primal and dual
+#: cost, gap, primal and dual residual (then k/t, mu, step).
+CLARABEL_ITERATION = re.compile(
+    r"^\s*(\d+)\s+([-+]?[\d.]+e[-+]\d+)\s+([-+]?[\d.]+e[-+]\d+)\s+([\d.]+e[-+]\d+)"
+    r"\s+([\d.]+e[-+]\d+)\s+([\d.]+e[-+]\d+)"
+)
 
 
 class Progress:
@@ -49,6 +57,7 @@ class Progress:
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
         self._drawn = False  # whether an unfinished live line is on the screen
+        self._detail = ""  # shown after the clock of the live line (solver iterations)
         self.started = time.perf_counter()
 
     @property
@@ -63,6 +72,7 @@ class Progress:
         with self._lock:
             self._finish()
             self._phase = (message, time.perf_counter())
+            self._detail = ""
             if self.live:
                 self._draw()
             else:  # said when it starts, and again with its time when it ends
@@ -80,6 +90,12 @@ class Progress:
             self._write(f"sosccm: {message}\n")
             if self.live and self._phase is not None:
                 self._draw()
+
+    def detail(self, text: str) -> None:
+        """Show `text` after the clock of the live line (until the next phase)."""
+        if self.live:
+            with self._lock:
+                self._detail = text
 
     def close(self) -> None:
         """Complete the current phase's line and stop the timer (idempotent)."""
@@ -107,7 +123,8 @@ class Progress:
     def _draw(self) -> None:
         message, start = self._phase
         self._clear()
-        self._write(f"sosccm: {message} ... {time.perf_counter() - start:.1f} s")
+        detail = f"  [{self._detail}]" if self._detail else ""
+        self._write(f"sosccm: {message} ... {time.perf_counter() - start:.1f} s{detail}")
         self._drawn = True
 
     def _finish(self) -> None:
@@ -146,3 +163,44 @@ def stdout_to_stderr(enabled: bool) -> Iterator[None]:
         sys.stdout.flush()
         os.dup2(saved, 1)
         os.close(saved)
+
+
+@contextlib.contextmanager
+def solver_iterations(progress: Progress) -> Iterator[None]:
+    """Feed Clarabel's verbose log, printed by native code to fd 1, to the live line.
+
+    While the block runs, file descriptor 1 is a pipe read by a thread: each
+    iteration line becomes ``solve k, iteration i: gap g, residuals p / d``
+    on the live line (``Progress.detail``), and nothing reaches stdout (so
+    ``--json`` stays clean). Use it only with the solver's ``verbose``
+    setting on and a live `progress`.
+    """
+    sys.stdout.flush()
+    read_end, write_end = os.pipe()
+    saved = os.dup(1)
+    solves = [0]
+
+    def reader() -> None:
+        with os.fdopen(read_end, "r", encoding="utf-8", errors="replace") as stream:
+            for line in stream:
+                if "Clarabel.rs" in line:
+                    solves[0] += 1
+                match = CLARABEL_ITERATION.match(line)
+                if match:
+                    it, _, _, gap, pres, dres = match.groups()
+                    progress.detail(
+                        f"solve {max(solves[0], 1)}, iteration {it}: gap {gap}, "
+                        f"residuals {pres} / {dres}"
+                    )
+
+    thread = threading.Thread(target=reader, name="sosccm-solver-log", daemon=True)
+    thread.start()
+    try:
+        os.dup2(write_end, 1)
+        os.close(write_end)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)  # closes the pipe's last write end: the reader ends
+        os.close(saved)
+        thread.join(timeout=5.0)

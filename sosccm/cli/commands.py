@@ -65,7 +65,9 @@ def _solve(spec, args, progress):
     from sosccm.ccm import synthesize
 
     options = spec.to_options()
-    if args.solver_log:
+    # On a terminal, Clarabel's own log (parsed, never shown) drives the live line.
+    iterations = progress.live and not args.solver_log and options.solver == "clarabel"
+    if args.solver_log or iterations:
         options = spec.to_options(solver_options={**options.solver_options, "verbose": True})
     search = options.lam_search
     if search is not None:
@@ -85,7 +87,8 @@ def _solve(spec, args, progress):
         steps.append(step)
         progress.note(search_table_row(len(steps), step, time.perf_counter() - start))
 
-    with _io.stdout_to_stderr(args.solver_log):
+    log = _io.solver_iterations(progress) if iterations else _io.stdout_to_stderr(args.solver_log)
+    with log:
         return synthesize(spec.to_system(), options, progress=on_step)
 
 

@@ -126,3 +126,26 @@ def test_a_search_on_a_terminal_shows_its_steps_and_total_time(tmp_path):
         "synth", tmp_path / "ratecap.yaml", "-o", tmp_path / "out", "--quiet"
     )
     assert code == 0 and stdout == "" and terminal == ""
+
+
+def test_clarabel_iterations_reach_the_live_line_and_not_stdout(capfd):
+    from sosccm.cli import solver_iterations
+
+    out = io.StringIO()
+    progress = Progress(True, stream=out)
+    progress("solving")
+    log = (
+        "           Clarabel.rs v0.11.1  -  Clever Acronym\n"
+        "iter    pcost        dcost       gap       pres      dres      k/t        mu       step\n"
+        "  0  +6.1393e-01  +6.1393e-01  1.11e-16  6.56e-01  4.78e-01  1.00e+00  2.03e+00   ------\n"
+        " 17  +2.6233e+00  +2.6233e+00  4.15e-08  5.22e-13  6.53e-13  1.09e-07  7.43e-12  8.80e-01\n"
+    )
+    with solver_iterations(progress):
+        os.write(1, log.encode())  # as native code writes: straight to fd 1
+    assert progress._detail == "solve 1, iteration 17: gap 4.15e-08, residuals 5.22e-13 / 6.53e-13"
+    progress._draw()
+    assert out.getvalue().endswith(
+        "s  [solve 1, iteration 17: gap 4.15e-08, residuals 5.22e-13 / 6.53e-13]"
+    )
+    progress.close()
+    assert capfd.readouterr().out == ""  # nothing of the log reached stdout
