@@ -695,7 +695,16 @@ def write_report(
         ]
         for step in search.get("steps", []):
             lines.append(f"| {step['lambda']:.6g} | {step['status']} | {_fmt(step.get('solve'))} |")
-        lines += ["", f"Best verified rate: {_fmt(search.get('best'))}.", ""]
+        steps = search.get("steps", [])
+        solves = sum(step.get("solve") or 0.0 for step in steps)
+        total = summary.get("times", {}).get("total")
+        lines += [
+            "",
+            f"Best verified rate: {_fmt(search.get('best'))}. The search took {len(steps)} "
+            f"step(s), {_fmt(total)} s in all ({solves:.3g} s of solves); the times above "
+            "are those of the shipped step, with the total of the whole search.",
+            "",
+        ]
     lines += [
         "## Files",
         "",

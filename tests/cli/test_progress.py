@@ -121,6 +121,8 @@ def test_a_search_on_a_terminal_shows_its_steps_and_total_time(tmp_path):
     assert any(re.search(r"writing the report and plots \([0-9.]+ s\)$", line) for line in screen)
     # The human summary (on stderr with --json) gives the time of the whole search.
     assert any(re.match(r"  search: 4 steps in [0-9.]+ s \(solves", line) for line in screen)
+    report = (tmp_path / "out" / "ratecap_report.md").read_text()
+    assert "The search took 4 step(s)" in report
     # --quiet: nothing on the terminal, even so.
     code, stdout, terminal = _run_on_a_terminal(
         "synth", tmp_path / "ratecap.yaml", "-o", tmp_path / "out", "--quiet"
