@@ -508,7 +508,7 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
     lines += [f"  FAILED {line}" for line in failures]
     if checks:
         lines.append(f"  wrote plot: {out}")
-    _emit(args, summary, "\n".join(lines))
+    _emit(args, summary, "\n".join(lines), progress)
     return 0 if all(r["inside"] for r in runs) and not failures else 1
 
 
