@@ -66,6 +66,10 @@ EXTENSIONS: dict = {
         ),
         {"degree": 2, "extensions": {"tube": {}}},
     ),
+    "explicit": lambda: (
+        _system(Box([X1, X2], [-1, -1], [1, 1])),
+        {"degree": 2, "extensions": {"explicit": {"degree": 3, "lambda": 0.5}}},
+    ),
 }
 
 

@@ -82,7 +82,10 @@ class CCMProgram:
         self.system, self.restrict = system, dict(restrict or {})
         self.form = synthesis_form(options.form)
         self.objective = objective_kind(options.objective)
-        self.extensions = [synthesis_extension(name) for name in options.extensions]
+        # Stage-2 extensions run after the proof, with the metric fixed (synthesize).
+        self.extensions = [
+            ext for ext in map(synthesis_extension, options.extensions) if ext.stage == 1
+        ]
         self.extension_vars: dict[str, dict] = {}  # each extension's decision variables
         self._scale()
         self.program = SOSProgram(system.states)

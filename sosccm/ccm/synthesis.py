@@ -32,6 +32,7 @@ from ..sos.solvers import solver_class
 from ..verify import check, project_gram
 from .advice import gain_warnings, infeasible_advice
 from .certificate import build_certificate
+from .extensions import synthesis_extension
 from .objectives import objective_kind
 from .options import CCMOptions, LambdaSearch
 from .program import CCMProgram
@@ -109,6 +110,8 @@ def synthesize(
         result = _maximize(system, opts, progress)
     else:
         result = _over_multiplier_degrees(system, opts)
+    for name, settings in opts.extensions.items():
+        result = synthesis_extension(name).second_stage(result, settings)
     result.times["total"] = time.perf_counter() - start
     return result
 

@@ -20,6 +20,7 @@ from sosccm.errors import SOSCCMError
 from ._io import Progress, solver_iterations
 from .batch import add_batch_parsers
 from .commands import UsageError, export, simulate, synth, verify
+from .explicit import add_explicit_parser
 from .schema import schema
 
 __all__ = ["main", "build_parser", "Progress", "solver_iterations"]
@@ -142,7 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=None, help="control period (default T/400)")
     p.add_argument(
         "--mode",
-        choices=("geodesic", "line", "min_norm"),
+        choices=("geodesic", "line", "min_norm", "explicit"),
         default=None,
         help="control law (default: min_norm, which does not depend on the scale of rho)",
     )
@@ -205,6 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(handler=schema)
     add_batch_parsers(sub, lambda p: _common(p, argparse.SUPPRESS))
+    add_explicit_parser(sub, lambda p: _common(p, argparse.SUPPRESS))
     return parser
 
 

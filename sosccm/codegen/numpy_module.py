@@ -623,7 +623,11 @@ def generate_metric_module(
         ("NSTATES", n),
         ("NINPUTS", m),
         ("FORM", cert.form),
-        ("CONTROLLER_MODES", tuple(schema.controller_modes)),
+        (
+            "CONTROLLER_MODES",
+            tuple(schema.controller_modes)
+            + tuple(mode for name in cert.extensions for mode in extension(name).controller_modes(cert)),
+        ),
         ("MARGIN_LABEL", schema.margin_label),
         ("LAMBDA", to_float(cert.lam, "metric.lambda")),
         ("EPS", to_float(cert.eps, "metric.eps")),

@@ -28,6 +28,10 @@ gamma_s`` and ``E = int gamma_s' v ds`` its energy.
 
   the closed form of the one-constraint QP of the robust-CCM literature
   (Singh et al., 2019). For a CCM, ``a = 0`` implies the constraint holds.
+* ``mode="explicit"`` (modules whose certificate carries extension
+  ``explicit``): the proved explicit law ``u = u_ref + k(x) - k(x_ref)``, no
+  path at all (``K = dk/dx`` is curl-free by construction; the closed loop
+  contracts at ``EXPLICIT_LAMBDA``, see docs/explicit_feedback.md).
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ from .geodesic import GeodesicError, GeodesicSolver
 
 __all__ = ["CCMController", "ControlDiagnostics", "OutsideDomainWarning", "NO_FEEDBACK_REASON"]
 
-_MODES = ("geodesic", "line", "min_norm")
+_MODES = ("geodesic", "line", "min_norm", "explicit")
 
 #: The reason of the last-resort fallback: no feedback at all, ``u = u_ref``.
 NO_FEEDBACK_REASON = (
@@ -71,7 +75,8 @@ class ControlDiagnostics:
     mode : str
         Controller mode (``"geodesic"``, ``"line"`` or ``"min_norm"``).
     path : str
-        Path actually used: ``"geodesic"``, ``"line"`` or ``"none"`` (the
+        Path actually used: ``"geodesic"``, ``"line"``, ``"explicit"`` (the
+        explicit law, no path; energy and rates are NaN) or ``"none"`` (the
         metric failed on the line too and ``u = u_ref`` was returned).
     energy : float
         Riemannian energy of that path (an upper bound on the geodesic
@@ -236,7 +241,13 @@ class CCMController:
             )
         self.metric = metric
         self.mode = mode
-        self.rate = float(metric.LAMBDA if rate is None else rate)
+        default_rate = metric.EXPLICIT_LAMBDA if mode == "explicit" else metric.LAMBDA
+        self.rate = float(default_rate if rate is None else rate)
+        self._k_difference = None
+        if mode == "explicit":
+            pair = getattr(metric, "k_difference", None)
+            k = metric.k
+            self._k_difference = pair if callable(pair) else (lambda a, b: k(a) - k(b))
         self.geodesic = GeodesicSolver(
             metric,
             degree,
@@ -334,6 +345,8 @@ class CCMController:
         """
         start = time.perf_counter()
         x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
+        if self._k_difference is not None:
+            return self._explicit(x, x_ref, u_ref, start)
         straight_inside = None  # whether the segment is in the domain, once known
         if self.mode == "line":
             straight_inside = self._straight_inside(x, x_ref)
@@ -529,6 +542,27 @@ class CCMController:
                 integral = (v * wrho[:, None]).reshape(-1).dot(B)
         return u_ref - (integral if self._gain is None else self._gain.dot(integral))
 
+    def _explicit(self, x, x_ref, u_ref, start: float) -> np.ndarray:
+        """``u_ref + k(x) - k(x_ref)``: the proved explicit law (no path, no solve)."""
+        u = u_ref + self._k_difference(x, x_ref)
+        if not all_finite(u):
+            u = u_ref.copy()
+            reason = "non-finite explicit law; returned u_ref"
+        else:
+            reason = None
+        inside = self._straight_inside(x, x_ref)
+        if inside is None:
+            inside = bool(np.all(self.metric.in_domain(np.stack([x_ref, x]))))
+        if not inside:
+            self._warn_outside()
+        self._pending = {
+            "x": x, "x_ref": x_ref, "u_ref": u_ref, "u": u, "path": "explicit", "v": None,
+            "energy": np.nan, "iterations": 0, "converged": True, "in_domain": inside,
+            "reason": reason, "solve_time": time.perf_counter() - start,
+        }
+        self._diagnostics = None
+        return u
+
     def _feedback(self, path, x, x_ref, u_ref, points, v, energy, integral=None) -> np.ndarray:
         if path == "none":
             return u_ref
@@ -608,7 +642,7 @@ class CCMController:
 
     def _build_diagnostics(self, p: dict[str, Any]) -> ControlDiagnostics:
         energy = p["energy"]
-        if p["path"] == "none":
+        if p["path"] in ("none", "explicit"):
             rate = np.nan
         else:
             with np.errstate(over="ignore", invalid="ignore"):

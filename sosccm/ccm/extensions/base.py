@@ -22,6 +22,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from ...sos.solution import SOSSolution
     from ..options import CCMOptions
     from ..program import CCMProgram
+    from ..result import CCMResult
     from ..system import System
 
 __all__ = ["SynthesisExtension", "register", "synthesis_extension", "synthesis_extensions"]
@@ -38,10 +39,15 @@ class SynthesisExtension(ABC):
         As in :mod:`sosccm.certificate.extensions`.
     forms : tuple of str
         The forms it may extend (empty: any).
+    stage : int
+        1: imposed in the CCM program beside the form's condition; 2: run
+        after stage 1 is proved, with its metric fixed
+        (:meth:`second_stage`), e.g. an explicit feedback law.
     """
 
     name: ClassVar[str]
     forms: ClassVar[tuple[str, ...]] = ()
+    stage: ClassVar[int] = 1
 
     def settings(
         self, value: Mapping[str, Any], system: System, options: CCMOptions
@@ -90,6 +96,10 @@ class SynthesisExtension(ABC):
     @abstractmethod
     def fields(self, program: CCMProgram, solution: SOSSolution) -> dict[str, Any]:
         """Its certificate fields at the solution."""
+
+    def second_stage(self, result: CCMResult, settings: Mapping[str, Any]) -> CCMResult:
+        """A stage-2 extension's search on a verified stage-1 result (default: unchanged)."""
+        return result
 
 
 def register(instance: SynthesisExtension) -> SynthesisExtension:

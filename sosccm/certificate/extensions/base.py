@@ -71,6 +71,10 @@ class Extension(ABC):
         """What it adds to the margin of another condition (the form's), default 0."""
         return Fraction(0)
 
+    def controller_modes(self, cert: Certificate) -> tuple[str, ...]:
+        """Runtime controller modes it adds to the form's ``CONTROLLER_MODES`` (default none)."""
+        return ()
+
     def module_constants(self, cert: Certificate) -> dict[str, Any]:
         """Constants the generated module exports for it (plain data)."""
         return {}

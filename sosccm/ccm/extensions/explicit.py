@@ -1,0 +1,482 @@
+"""Synthesis of extension ``explicit``: stage 2 of the seed's two-stage explicit feedback.
+
+Stage 1 is an ordinary CCM search; its proved metric ``W(x)`` is then held
+fixed and stage 2 searches polynomials ``k(x)`` (one per input, of a given
+degree) such that, with ``K = dk/dx`` and the closed loop
+``x' = F(x) = f(x) + B k(x)`` (constant ``B``),
+
+    C_k = -d_F W + (A + B K) W + W (A + B K)' + 2 lambda_k W <= -eps_k I
+
+on the domain. With ``W`` fixed, ``d_F W = d_f W + sum_i (B k)_i dW/dx_i`` and
+``B K W + W K' B'`` are linear in the coefficients of ``k``, so stage 2 is a
+single SOS program (an SDP), solved in the scaled coordinates of the
+certificate, ``x = c + H z``, where the condition reads
+``-C_k,z - eps_k H^-2 >= 0`` exactly as stage 1's does. ``K`` is a gradient,
+so the seed's Poincare condition ``dK_i/dx = (dK_i/dx)'`` holds by
+construction and ``u = u_ref + k(x) - k(x_ref)`` integrates the differential
+feedback ``delta_u = K delta_x`` exactly. Optionally ``f(x_eq) + B k(x_eq) = 0``
+(the seed's equilibrium constraint) is imposed, then made exact in rationals
+through the constant term of ``k``.
+
+``lambda_k`` may be below stage 1's rate; ``maximize`` bisects on it. When no
+law of the degree exists, the result says so plainly and keeps the stage-1
+certificate: whether a curl-free ``K`` always exists when ``W`` does is open
+(seed paper, end of the section).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping, Sequence
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ...certificate.extensions.explicit import CONDITION
+from ...certificate.model import Certificate, GramData, SOSConstraintData
+from ...certificate.polynomial import ExactPolynomial
+from ...errors import ArgumentError, OptionError
+from ...poly import PolyMatrix, Polynomial, jacobian
+from ...poly.exact_io import from_exact, to_exact
+from ...sos import SOSProgram
+from ...sos.sets import GeneratorSet
+from ...sos.solution import Status
+from ...verify import check, project_gram
+from ..conditions import contraction_matrix
+from .base import SynthesisExtension, register
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from ...sos.solution import SOSSolution
+    from ..options import CCMOptions
+    from ..program import CCMProgram
+    from ..result import CCMResult
+    from ..system import System
+
+__all__ = ["ExplicitResult", "ExplicitSynthesis", "explicit_feedback", "EXPLICIT_DEFAULTS"]
+
+#: Settings of ``metric.extensions.explicit`` (and of :func:`explicit_feedback`).
+EXPLICIT_DEFAULTS: dict[str, Any] = {
+    "degree": 2,
+    "lambda": None,  # stage 1's rate
+    "eps": None,  # stage 1's eps
+    "maximize": False,
+    "tol": 0.01,
+    "equilibrium": None,
+    "multiplier_degree": 2,
+}
+MAX_DEGREE = 6
+TIGHT = {"clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}}
+
+
+@dataclasses.dataclass
+class ExplicitResult:
+    """The outcome of stage 2.
+
+    Attributes
+    ----------
+    status : {"verified", "infeasible", "unverified", "solver_error"}
+        ``"verified"`` only when the independent verifier proved the whole
+        certificate (stage-1 metric and the law).
+    message : str
+    certificate : Certificate
+        With the law when verified; otherwise the stage-1 certificate, unchanged.
+    lam : float or None
+        The proved ``lambda_k`` (None when none was proved).
+    verification : VerificationReport or None
+    steps : list of dict
+        ``{"lambda", "status"}`` per solve (one, or the bisection's).
+    times : dict
+        ``"solve"``, ``"verify"`` and ``"total"`` in seconds.
+    """
+
+    status: str
+    message: str
+    certificate: Certificate
+    lam: float | None = None
+    verification: Any | None = None
+    steps: list[dict] = dataclasses.field(default_factory=list)
+    times: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    @property
+    def verified(self) -> bool:
+        """True only when the verifier proved the law."""
+        return self.status == "verified"
+
+
+def check_settings(value: Mapping[str, Any], n: int, m: int, constant_b: bool) -> dict[str, Any]:
+    """Validate and complete the settings (``OptionError("extensions.explicit...")``)."""
+    key = "extensions.explicit"
+    if not isinstance(value, Mapping):
+        raise OptionError(key, "expected a mapping of settings (degree, lambda, ...)")
+    unknown = sorted(set(value) - set(EXPLICIT_DEFAULTS))
+    if unknown:
+        raise OptionError(
+            f"{key}.{unknown[0]}", f"unknown setting; known: {', '.join(EXPLICIT_DEFAULTS)}"
+        )
+    if m == 0:
+        raise OptionError(key, "an explicit feedback law needs inputs")
+    if not constant_b:
+        raise OptionError(
+            key,
+            "B depends on the state: the closed loop's differential dynamics then carry the "
+            "term (dB/dx dx) k(x), which stage 2 does not prove; an explicit law needs a "
+            "constant B",
+        )
+    out = {**EXPLICIT_DEFAULTS, **dict(value)}
+    degree = out["degree"]
+    if isinstance(degree, bool) or not isinstance(degree, int) or not 1 <= degree <= MAX_DEGREE:
+        raise OptionError(f"{key}.degree", f"expected an integer from 1 to {MAX_DEGREE}")
+    for name in ("lambda", "eps"):
+        v = out[name]
+        if v is not None and (isinstance(v, bool) or not float(v) > 0 or not np.isfinite(v)):
+            raise OptionError(f"{key}.{name}", "expected a positive number")
+    if not isinstance(out["maximize"], bool):
+        raise OptionError(f"{key}.maximize", "expected true or false")
+    if not 0 < float(out["tol"]) < 1:
+        raise OptionError(f"{key}.tol", "expected a number in (0, 1)")
+    md = out["multiplier_degree"]
+    if isinstance(md, bool) or not isinstance(md, int) or md < 0 or md % 2:
+        raise OptionError(f"{key}.multiplier_degree", "expected an even integer >= 0")
+    eq = out["equilibrium"]
+    if eq is not None:
+        eq = [Fraction(v) for v in eq] if isinstance(eq, Sequence) else None
+        if eq is None or len(eq) != n:
+            raise OptionError(f"{key}.equilibrium", f"expected a list of {n} numbers")
+        out["equilibrium"] = eq
+    return out
+
+
+class _Stage2:
+    """The stage-2 SOS program at one rate, in the certificate's scaled coordinates."""
+
+    def __init__(self, cert: Certificate, degree: int, lam: float, eps: float, settings: dict):
+        states = cert.states
+        n, m = cert.nstates, len(cert.inputs)
+        self.cert, self.states = cert, states
+        self.c = np.array([float(v) for v in cert.scaling_center])
+        self.h = np.array([float(v) for v in cert.scaling_halfwidth])
+        c, h = self.c, self.h
+        sub = (states, np.diag(h), c)
+        D = PolyMatrix.from_numbers(np.diag(1.0 / h), states)
+        Wx = PolyMatrix([[from_exact(p, states) for p in row] for row in cert.W], states)
+        Wz = D @ Wx.substitute_affine(*sub) @ D
+        fz = [from_exact(p, states).substitute_affine(*sub).scale(1.0 / h[i]) for i, p in
+              enumerate(cert.f)]
+        Bz = np.array([[float(p.coefficients[0]) if p.exponents else 0.0 for p in row]
+                       for row in cert.B]) / h[:, None]
+        self.program = program = SOSProgram(states)
+        mindegree = 0 if settings["equilibrium"] is not None else 1
+        self.kappa = [
+            program.new_free_poly(states, degree, mindegree=mindegree, name=f"k{a}")
+            for a in range(m)
+        ]
+        F = [fz[i] + sum((self.kappa[a].scale(Bz[i, a]) for a in range(m) if Bz[i, a]),
+                         Polynomial.zero(states)) for i in range(n)]
+        A = jacobian(tuple(F), states)
+        C = contraction_matrix(Wz, tuple(F), A, PolyMatrix.from_numbers(Bz, states), None, lam)
+        G = -C - PolyMatrix.from_numbers(np.diag(1.0 / h**2), states) * eps
+        gens = GeneratorSet.of(cert.domain) if cert.domain.kind != "global" else None
+        if gens is None:
+            self.constraint = program.add_sos_matrix(G, name=CONDITION)
+        else:
+            domain = GeneratorSet(
+                states,
+                tuple(g.substitute_affine(*sub) for g in gens.inequalities),
+                tuple(q.substitute_affine(*sub) for q in gens.equalities),
+            )
+            self.constraint = program.add_nonneg_on(
+                G, domain, multiplier_degree=settings["multiplier_degree"], name=CONDITION
+            )
+        if settings["equilibrium"] is not None:
+            z_eq = (np.array([float(v) for v in settings["equilibrium"]]) - c) / h
+            at = (states, np.zeros((n, n)), z_eq)
+            for i in range(n):
+                program.add_equal(F[i].substitute_affine(*at), 0, name=f"equilibrium{i}")
+        program.maximize_gram_margin(1.0)
+
+    def law(self, x: np.ndarray) -> tuple[ExactPolynomial, ...]:
+        """``k`` in user coordinates, ``k(x) = kappa((x - c) / h)``, exactly as rounded."""
+        inv = (self.states, np.diag(1.0 / self.h), -self.c / self.h)
+        return tuple(
+            to_exact(kap.assign(x).in_variables(self.states).substitute_affine(*inv), self.states)
+            for kap in self.kappa
+        )
+
+    def constraint_data(self, sol: SOSSolution, eps: Fraction) -> SOSConstraintData:
+        c = self.constraint
+        variables = tuple(c.certified.variables)
+        return SOSConstraintData(
+            name=CONDITION,
+            condition=CONDITION,
+            margin=eps,
+            congruence=tuple(map(tuple, np.diag(1.0 / self.h).tolist())),
+            variables=variables,
+            sos=_gram(sol.gram(c)),
+            multipliers=tuple((i, _gram(g)) for i, g in sol.multiplier_grams(c)),
+            equality_multipliers=tuple(
+                (j, to_exact(t.assign(sol.x), variables)) for j, t in c.equality_multipliers
+            ),
+        )
+
+
+def _gram(gram: Any) -> GramData:
+    Q = np.asarray(gram.Q, dtype=float)
+    return GramData(basis=np.asarray(gram.basis), gram=0.5 * (Q + Q.T))
+
+
+def _exact_equilibrium(
+    cert: Certificate, k: tuple[ExactPolynomial, ...], point: Sequence[Fraction]
+) -> tuple[ExactPolynomial, ...]:
+    """Shift k's constant terms (exactly) so that ``f(x_eq) + B k(x_eq) = 0`` where B allows."""
+    n, m = cert.nstates, len(cert.inputs)
+    B = [[p.coefficients[0] if p.exponents else Fraction(0) for p in row] for row in cert.B]
+    r = [_value(cert.f[i], point) + sum(B[i][a] * _value(k[a], point) for a in range(m))
+         for i in range(n)]
+    # delta = -(B'B)^-1 B' r in rationals (B has full column rank for a CCM with inputs).
+    BtB = [[sum(B[i][a] * B[i][b] for i in range(n)) for b in range(m)] for a in range(m)]
+    rhs = [-sum(B[i][a] * r[i] for i in range(n)) for a in range(m)]
+    delta = _solve(BtB, rhs)
+    if delta is None:
+        return k
+    out = []
+    for a, p in enumerate(k):
+        terms = dict(zip(p.exponents, p.coefficients, strict=True))
+        zero = (0,) * n
+        terms[zero] = terms.get(zero, Fraction(0)) + delta[a]
+        keep = [(e, v) for e, v in terms.items() if v]
+        out.append(ExactPolynomial(tuple(e for e, _ in keep), tuple(v for _, v in keep), n))
+    return tuple(out)
+
+
+def _value(p: ExactPolynomial, point: Sequence[Fraction]) -> Fraction:
+    total = Fraction(0)
+    for e, c in zip(p.exponents, p.coefficients, strict=True):
+        term = Fraction(c)
+        for v, d in zip(point, e, strict=True):
+            term *= Fraction(v) ** d
+        total += term
+    return total
+
+
+def _solve(M: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] | None:
+    """Gaussian elimination in rationals (None if singular)."""
+    k = len(b)
+    A = [row[:] + [b[i]] for i, row in enumerate(M)]
+    for col in range(k):
+        piv = next((r for r in range(col, k) if A[r][col] != 0), None)
+        if piv is None:
+            return None
+        A[col], A[piv] = A[piv], A[col]
+        for r in range(k):
+            if r != col and A[r][col] != 0:
+                f = A[r][col] / A[col][col]
+                A[r] = [a - f * p for a, p in zip(A[r], A[col], strict=True)]
+    return [A[i][k] / A[i][i] for i in range(k)]
+
+
+def _attempt(
+    cert: Certificate, settings: dict, lam: float, eps: Fraction, solver: str, times: dict
+) -> tuple[str, Certificate | None, Any, str]:
+    """Solve and verify stage 2 at one rate: (status, certificate, report, why)."""
+    stage = _Stage2(cert, settings["degree"], lam, float(eps), settings)
+    report = None
+    for tight in (False, True):
+        start = time.perf_counter()
+        sol = stage.program.solve(solver, **(TIGHT.get(solver, {}) if tight else {}))
+        times["solve"] = times.get("solve", 0.0) + time.perf_counter() - start
+        if sol.status in (Status.INFEASIBLE, Status.INFEASIBLE_INACCURATE):
+            return "infeasible", None, None, f"solver: {sol.solver_status}"
+        if sol.x is None or sol.status not in (Status.OPTIMAL, Status.OPTIMAL_INACCURATE):
+            return "solver_error", None, None, f"solver status {sol.status} ({sol.solver_status})"
+        k = stage.law(sol.x)
+        if settings["equilibrium"] is not None:
+            k = _exact_equilibrium(cert, k, settings["equilibrium"])
+        fields = {"k": k, "lambda": Fraction(lam), "eps": eps,
+                  "equilibrium": settings["equilibrium"]}
+        candidate = dataclasses.replace(
+            cert,
+            extensions={**cert.extensions, "explicit": fields},
+            constraints=(*(c for c in cert.constraints if c.condition != CONDITION),
+                         stage.constraint_data(sol, eps)),
+            verification=None,
+            sha256="",
+            sha256_ok=True,
+        )
+        start = time.perf_counter()
+        report = check(candidate)
+        if not report.proved:
+            repaired = project_gram(candidate)
+            second = check(repaired)
+            if second.proved:
+                candidate, report = repaired, second
+        times["verify"] = times.get("verify", 0.0) + time.perf_counter() - start
+        if report.proved:
+            return "verified", candidate, report, "proved"
+    return "unverified", None, report, report.message if report is not None else "not proved"
+
+
+def explicit_feedback(
+    certificate: Certificate,
+    *,
+    degree: int = 2,
+    lam: float | None = None,
+    eps: float | None = None,
+    maximize: bool = False,
+    tol: float = 0.01,
+    equilibrium: Sequence[float] | None = None,
+    multiplier_degree: int = 2,
+    solver: str = "clarabel",
+) -> ExplicitResult:
+    """Stage 2: a proved explicit law ``u = u_ref + k(x) - k(x_ref)`` for a proved metric.
+
+    Parameters
+    ----------
+    certificate : Certificate
+        A stage-1 certificate (form rho or bperp, constant B) that the
+        verifier proves; it is checked first.
+    degree : int, default 2
+        Degree of each ``k_i`` (1 to 6).
+    lam : float, optional
+        The rate ``lambda_k`` (default: stage 1's); with ``maximize`` the
+        upper end of the bisection.
+    eps : float, optional
+        The margin ``eps_k`` (default: stage 1's eps).
+    maximize : bool, default False
+        Bisect on ``lambda_k`` in ``(0, lam]`` to relative tolerance `tol`.
+    equilibrium : sequence of float, optional
+        ``x_eq`` with ``f(x_eq) + B k(x_eq) = 0`` imposed (and proved exactly).
+    multiplier_degree : int, default 2
+    solver : str, default "clarabel"
+
+    Returns
+    -------
+    ExplicitResult
+        ``verified`` only when the verifier proved the metric and the law;
+        otherwise the stage-1 certificate is returned unchanged and the
+        message says why, plainly.
+
+    Raises
+    ------
+    ArgumentError
+        If the certificate is not proved, has no inputs or a state-dependent B.
+    """
+    start = time.perf_counter()
+    if not isinstance(certificate, Certificate):
+        raise ArgumentError("explicit_feedback: expected a Certificate")
+    n, m = certificate.nstates, len(certificate.inputs)
+    constant_b = all(p.is_constant() for row in certificate.B for p in row)
+    raw = {
+        "degree": degree, "lambda": lam, "eps": eps, "maximize": maximize, "tol": tol,
+        "equilibrium": None if equilibrium is None else list(equilibrium),
+        "multiplier_degree": multiplier_degree,
+    }
+    try:
+        settings = check_settings(raw, n, m, constant_b)
+    except OptionError as exc:
+        raise ArgumentError(str(exc)) from None
+    base = dataclasses.replace(
+        certificate,
+        extensions={k: v for k, v in certificate.extensions.items() if k != "explicit"},
+        constraints=tuple(c for c in certificate.constraints if c.condition != CONDITION),
+        sha256="",
+        sha256_ok=True,
+    )
+    first = check(base)
+    if not first.proved:
+        raise ArgumentError(
+            f"explicit_feedback: the stage-1 certificate is not proved ({first.message}); "
+            "stage 2 needs a proved metric"
+        )
+    upper = float(base.lam if settings["lambda"] is None else settings["lambda"])
+    eps_k = Fraction(base.eps if settings["eps"] is None else float(settings["eps"]))
+    times: dict[str, float] = {}
+    steps: list[dict] = []
+    best: tuple[float, Certificate, Any] | None = None
+    last_why = ""
+    statuses: list[str] = []
+    candidates = [upper]
+    lo, hi = 0.0, upper
+    while candidates:
+        rate = candidates.pop()
+        status, cert, report, why = _attempt(base, settings, rate, eps_k, solver, times)
+        steps.append({"lambda": rate, "status": status})
+        statuses.append(status)
+        last_why = why
+        if status == "verified":
+            best, lo = (rate, cert, report), rate
+        else:
+            hi = rate
+        if settings["maximize"] and hi - lo > settings["tol"] * upper:
+            candidates.append(0.5 * (lo + hi))
+    times["total"] = time.perf_counter() - start
+    if best is not None:
+        rate, cert, report = best
+        return ExplicitResult(
+            "verified",
+            f"explicit law of degree {settings['degree']} proved at lambda_k = {rate:g} "
+            "(u = u_ref + k(x) - k(x_ref); K = dk/dx is curl-free by construction)",
+            cert, rate, report, steps, times,
+        )
+    status = "infeasible" if "infeasible" in statuses else statuses[-1]
+    what = (
+        "no polynomial feedback k(x) of this degree makes the closed loop contract in the "
+        "stage-1 metric"
+        if status == "infeasible"
+        else f"stage 2 gave no proved law ({last_why})"
+    )
+    message = (
+        f"stage 2 {status}: {what} at lambda_k <= {upper:g} (degree {settings['degree']}). "
+        "Whether a curl-free K = dk/dx exists whenever the metric does is an open question "
+        "(seed paper); the stage-1 metric is kept, still proved, with its geodesic controller. "
+        "Try a higher degree or a smaller lambda."
+    )
+    return ExplicitResult(status, message, base, None, first, steps, times)
+
+
+class ExplicitSynthesis(SynthesisExtension):
+    """``metric.extensions.explicit``: stage 2 runs after stage 1 is proved."""
+
+    name = "explicit"
+    forms = ("rho", "bperp")
+    stage = 2
+
+    def settings(
+        self, value: Mapping[str, Any], system: System, options: CCMOptions
+    ) -> dict[str, Any]:
+        return check_settings(value, system.nstates, system.ninputs, system.constant_B)
+
+    def impose(self, program: CCMProgram) -> None:
+        """Nothing in stage 1: the law is searched with the proved metric fixed."""
+
+    def fields(self, program: CCMProgram, solution: SOSSolution) -> dict[str, Any]:
+        raise ArgumentError("extension 'explicit' is a second stage; it has no stage-1 fields")
+
+    def second_stage(self, result: CCMResult, settings: Mapping[str, Any]) -> CCMResult:
+        """Run :func:`explicit_feedback` on a verified result and fold its outcome in."""
+        if not result.verified:
+            return result
+        s = dict(settings)
+        out = explicit_feedback(
+            result.certificate,
+            degree=s["degree"],
+            lam=s["lambda"],
+            eps=s["eps"],
+            maximize=s["maximize"],
+            tol=s["tol"],
+            equilibrium=s["equilibrium"],
+            multiplier_degree=s["multiplier_degree"],
+            solver=result.options.solver,
+        )
+        result.search["explicit"] = {"status": out.status, "lambda": out.lam, "steps": out.steps}
+        result.times["explicit"] = out.times.get("total", 0.0)
+        if out.verified:
+            result.certificate, result.verification = out.certificate, out.verification
+            result.message += "; " + out.message
+        else:
+            result.warnings.append(out.message)
+        return result
+
+
+register(ExplicitSynthesis())
