@@ -159,6 +159,27 @@ def synthesised_ccm3(folder):
     return load_metric_module(path)
 
 
+def explicit_ccm3(folder):
+    """The seed's 3-state system with a proved explicit law (examples/systems/ccm3_explicit.yaml)."""
+    try:
+        from sosccm.ccm import synthesize
+        from sosccm.codegen import load_metric_module, write_metric_module
+        from sosccm.systemfile import load_system_file
+    except ImportError as exc:
+        print(f"# explicit rows skipped: {exc}", file=sys.stderr)
+        return None
+    spec = load_system_file(ROOT / "examples/systems/ccm3_explicit.yaml")
+    t = time.perf_counter()
+    result = synthesize(spec.to_system(), spec.to_options())
+    elapsed = time.perf_counter() - t
+    print(f"# ccm3 explicit law: {elapsed:.1f} s, verified: {result.verified}", file=sys.stderr)
+    if "explicit" not in result.certificate.extensions:
+        print("# explicit rows skipped: stage 2 gave no proved law", file=sys.stderr)
+        return None
+    path = write_metric_module(result.certificate, folder, report=result.verification)
+    return load_metric_module(path)
+
+
 def reference_for(metric, x0_ref, timepts):
     # A feasible, bounded reference: a closed-loop run towards the origin.
     # Its inputs are held between samples, so it is exactly feasible for
@@ -365,6 +386,15 @@ def main() -> None:
         x0 = ref.states[0] + np.array([-0.4, 0.3, 0.4])
         for label, med, lo, hi, count in path_image_step_times(ccm3, ref, x0, T_END):
             print(f"{'ccm3':8} {label:22} {med:9.0f} {'':>9} {f'{lo:.0f}-{hi:.0f}':>9} {count:6d}")
+    explicit = explicit_ccm3(_MODULES.name)
+    if explicit is not None:
+        # The explicit law u = u_ref + k(x) - k(x_ref): no path (goal < 5 us).
+        timepts = np.arange(0, T_END + 1e-9, DT)
+        ref = generate_reference(explicit, lambda t: [0.3 * np.sin(t)], [0.1, -0.1, 0.05], timepts)
+        x0 = ref.states[0] + np.array([-0.4, 0.3, 0.4])
+        [(med, p99, lo, hi, count)] = step_times(explicit, (("explicit", {}),), ref, x0, timepts)
+        spread = f"{lo:.1f}-{hi:.1f}"
+        print(f"{'ccm3':8} {'explicit':22} {med:9.1f} {p99:9.1f} {spread:>9} {count:6d}")
     if "--timing" in sys.argv:
         return
     print()

@@ -248,6 +248,9 @@ class CCMController:
             pair = getattr(metric, "k_difference", None)
             k = metric.k
             self._k_difference = pair if callable(pair) else (lambda a, b: k(a) - k(b))
+        self._explicit_pending = {
+            "path": "explicit", "v": None, "energy": np.nan, "iterations": 0, "converged": True,
+        }
         self.geodesic = GeodesicSolver(
             metric,
             degree,
@@ -543,23 +546,24 @@ class CCMController:
         return u_ref - (integral if self._gain is None else self._gain.dot(integral))
 
     def _explicit(self, x, x_ref, u_ref, start: float) -> np.ndarray:
-        """``u_ref + k(x) - k(x_ref)``: the proved explicit law (no path, no solve)."""
-        u = u_ref + self._k_difference(x, x_ref)
-        if not all_finite(u):
-            u = u_ref.copy()
-            reason = "non-finite explicit law; returned u_ref"
-        else:
-            reason = None
+        """``u_ref + k(x) - k(x_ref)``: the proved explicit law (no path, no solve).
+
+        The domain test is on the two states (the claim needs the closed
+        loop's states in the domain; a box needs no call into the module).
+        """
+        u = self._k_difference(x, x_ref) + u_ref
+        reason = None
+        if not math.isfinite(sum(u.tolist())):
+            u, reason = u_ref.copy(), "non-finite explicit law; returned u_ref"
         inside = self._straight_inside(x, x_ref)
         if inside is None:
             inside = bool(np.all(self.metric.in_domain(np.stack([x_ref, x]))))
         if not inside:
             self._warn_outside()
-        self._pending = {
-            "x": x, "x_ref": x_ref, "u_ref": u_ref, "u": u, "path": "explicit", "v": None,
-            "energy": np.nan, "iterations": 0, "converged": True, "in_domain": inside,
-            "reason": reason, "solve_time": time.perf_counter() - start,
-        }
+        self._pending = dict(
+            self._explicit_pending, x=x, x_ref=x_ref, u_ref=u_ref, u=u, in_domain=inside,
+            reason=reason, solve_time=time.perf_counter() - start,
+        )
         self._diagnostics = None
         return u
 

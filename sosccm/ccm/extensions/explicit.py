@@ -67,6 +67,7 @@ EXPLICIT_DEFAULTS: dict[str, Any] = {
     "multiplier_degree": 2,
 }
 MAX_DEGREE = 6
+CLEAN = 1e-9
 TIGHT = {"clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}}
 
 
@@ -197,12 +198,22 @@ class _Stage2:
         program.maximize_gram_margin(1.0)
 
     def law(self, x: np.ndarray) -> tuple[ExactPolynomial, ...]:
-        """``k`` in user coordinates, ``k(x) = kappa((x - c) / h)``, exactly as rounded."""
+        """``k`` in user coordinates, ``k(x) = kappa((x - c) / h)``, exactly as rounded.
+
+        Coefficients below ``CLEAN`` times the largest are set to zero first:
+        the program forces some of them to vanish (terms no Gram monomial can
+        reach), which a solver meets only to rounding, and a residual of
+        1e-17 on such a term is one no exact proof can absorb.
+        """
         inv = (self.states, np.diag(1.0 / self.h), -self.c / self.h)
-        return tuple(
-            to_exact(kap.assign(x).in_variables(self.states).substitute_affine(*inv), self.states)
-            for kap in self.kappa
-        )
+        out = []
+        for kap in self.kappa:
+            p = kap.assign(x).in_variables(self.states)
+            coef = p.numeric_coefficients().ravel()
+            keep = np.abs(coef) > CLEAN * max(float(np.abs(coef).max(initial=0.0)), 1e-300)
+            p = Polynomial(self.states, p.exponents[keep], coef[keep].reshape(-1, 1))
+            out.append(to_exact(p.substitute_affine(*inv), self.states))
+        return tuple(out)
 
     def constraint_data(self, sol: SOSSolution, eps: Fraction) -> SOSConstraintData:
         c = self.constraint
@@ -419,7 +430,7 @@ def explicit_feedback(
             "(u = u_ref + k(x) - k(x_ref); K = dk/dx is curl-free by construction)",
             cert, rate, report, steps, times,
         )
-    status = "infeasible" if "infeasible" in statuses else statuses[-1]
+    status = "infeasible" if set(statuses) == {"infeasible"} else "unverified"
     what = (
         "no polynomial feedback k(x) of this degree makes the closed loop contract in the "
         "stage-1 metric"

@@ -207,9 +207,21 @@ def explicit_source(k: tuple[ExactPolynomial, ...], n: int) -> list[str]:
         "",
         "",
         "def k_difference(x, x_ref):",
-        f'    """k(x) - k(x_ref) for one pair of states, shape ({m},) (one product)."""',
-        "    return (_k_monomials_1(x.tolist()) - _k_monomials_1(x_ref.tolist())).dot(_K_COEF)",
+        f'    """k(x) - k(x_ref) for one pair of float states of shape ({n},), shape ({m},)."""',
+        "    # Straight-line float arithmetic: the runtime's explicit step is this call.",
     ]
+    names = [f"x{i}" for i in range(n)]
+    lines.append(f"    {', '.join(names)}, = x.tolist()")
+    lines.append(f"    {', '.join(f'r{i}' for i in range(n))}, = x_ref.tolist()")
+    exprs = []
+    for col in columns:
+        body = [(e, v) for e, v in sorted(col.items()) if any(e)]
+        at_x = " + ".join(f"{_float(v, 'k')!r}*{_monomial_code(e)}" for e, v in body) or "0.0"
+        at_r = at_x
+        for i in range(n):
+            at_r = at_r.replace(f"x{i}", f"r{i}")
+        exprs.append(f"({at_x}) - ({at_r})")
+    lines.append("    return np.array((" + ", ".join(exprs) + ",))")
     return lines
 
 
