@@ -73,13 +73,15 @@ def _point(text: str | None) -> list[float] | None:
     try:
         return [float(v) for v in text.split(",")]
     except ValueError:
-        raise UsageError(f"--equilibrium: expected numbers separated by commas, got {text!r}")
+        raise UsageError(
+            f"--equilibrium: expected numbers separated by commas, got {text!r}"
+        ) from None
 
 
 def explicit(args: argparse.Namespace, progress: _io.Progress) -> int:
     """Run ``sosccm explicit``."""
-    from sosccm.certificate import load_certificate, save_certificate
     from sosccm.ccm.extensions.explicit import explicit_feedback
+    from sosccm.certificate import load_certificate, save_certificate
     from sosccm.codegen import write_metric_module
 
     from .commands import UsageError

@@ -626,7 +626,9 @@ def generate_metric_module(
         (
             "CONTROLLER_MODES",
             tuple(schema.controller_modes)
-            + tuple(mode for name in cert.extensions for mode in extension(name).controller_modes(cert)),
+            + tuple(
+                mode for name in cert.extensions for mode in extension(name).controller_modes(cert)
+            ),
         ),
         ("MARGIN_LABEL", schema.margin_label),
         ("LAMBDA", to_float(cert.lam, "metric.lambda")),

@@ -249,7 +249,11 @@ class CCMController:
             k = metric.k
             self._k_difference = pair if callable(pair) else (lambda a, b: k(a) - k(b))
         self._explicit_pending = {
-            "path": "explicit", "v": None, "energy": np.nan, "iterations": 0, "converged": True,
+            "path": "explicit",
+            "v": None,
+            "energy": np.nan,
+            "iterations": 0,
+            "converged": True,
         }
         self.geodesic = GeodesicSolver(
             metric,
@@ -307,7 +311,7 @@ class CCMController:
         fused = getattr(metric, "W_rho_B", None) if mode != "min_norm" else None
         self._fused = planned(metric, "W_rho_B", self.line_nodes) if callable(fused) else None
         self._warned_domain = False
-        self._pending: dict[str, Any] | None = None
+        self._pending: dict[str, Any] | tuple | None = None
         self._diagnostics: ControlDiagnostics | None = None
 
     def reset(self) -> None:
@@ -347,9 +351,9 @@ class CCMController:
             domain; every such step is flagged in `last_diagnostics`.
         """
         start = time.perf_counter()
-        x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
         if self._k_difference is not None:
             return self._explicit(x, x_ref, u_ref, start)
+        x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
         straight_inside = None  # whether the segment is in the domain, once known
         if self.mode == "line":
             straight_inside = self._straight_inside(x, x_ref)
@@ -416,7 +420,11 @@ class CCMController:
         # Built on first access, so a control step that nobody inspects does
         # not pay for the extra f and B evaluations of the rate.
         if self._diagnostics is None and self._pending is not None:
-            self._diagnostics = self._build_diagnostics(self._pending)
+            pending = self._pending
+            if isinstance(pending, tuple):  # an explicit step (see _explicit)
+                keys = ("x", "x_ref", "u_ref", "u", "in_domain", "reason", "solve_time")
+                pending = {**self._explicit_pending, **dict(zip(keys, pending, strict=True))}
+            self._diagnostics = self._build_diagnostics(pending)
         return self._diagnostics
 
     # -- pieces --------------------------------------------------------------
@@ -548,22 +556,40 @@ class CCMController:
     def _explicit(self, x, x_ref, u_ref, start: float) -> np.ndarray:
         """``u_ref + k(x) - k(x_ref)``: the proved explicit law (no path, no solve).
 
-        The domain test is on the two states (the claim needs the closed
-        loop's states in the domain; a box needs no call into the module).
+        Arguments are checked as in :meth:`_arguments` (float arrays of the
+        right shapes, finite), with the lists it makes reused by the domain
+        test, which is on the two states: the claim needs the closed loop's
+        states in the domain (a box needs no call into the module).
         """
+        if not (
+            type(x) is type(x_ref) is type(u_ref) is np.ndarray
+            and x.dtype == x_ref.dtype == u_ref.dtype == _FLOAT
+            and x.shape == x_ref.shape == self._state_shape
+            and u_ref.shape == self._input_shape
+        ):
+            x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
+        xl, rl = x.tolist(), x_ref.tolist()
+        if not math.isfinite(sum(xl) + sum(rl) + sum(u_ref.tolist())):
+            x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)  # raises, naming the argument
         u = self._k_difference(x, x_ref) + u_ref
         reason = None
         if not math.isfinite(sum(u.tolist())):
             u, reason = u_ref.copy(), "non-finite explicit law; returned u_ref"
-        inside = self._straight_inside(x, x_ref)
-        if inside is None:
+        kind, data = self._domain
+        if kind == "global":
+            inside = True
+        elif kind == "box":
+            lo, hi = data
+            inside = all(a <= p <= b for p, a, b in zip(xl, lo, hi)) and all(  # noqa: B905
+                a <= q <= b
+                for q, a, b in zip(rl, lo, hi)  # noqa: B905 - lengths checked
+            )
+        else:
             inside = bool(np.all(self.metric.in_domain(np.stack([x_ref, x]))))
         if not inside:
             self._warn_outside()
-        self._pending = dict(
-            self._explicit_pending, x=x, x_ref=x_ref, u_ref=u_ref, u=u, in_domain=inside,
-            reason=reason, solve_time=time.perf_counter() - start,
-        )
+        # A tuple: the dict of the diagnostics is made only when they are read.
+        self._pending = (x, x_ref, u_ref, u, inside, reason, time.perf_counter() - start)
         self._diagnostics = None
         return u
 

@@ -163,18 +163,30 @@ class _Stage2:
         D = PolyMatrix.from_numbers(np.diag(1.0 / h), states)
         Wx = PolyMatrix([[from_exact(p, states) for p in row] for row in cert.W], states)
         Wz = D @ Wx.substitute_affine(*sub) @ D
-        fz = [from_exact(p, states).substitute_affine(*sub).scale(1.0 / h[i]) for i, p in
-              enumerate(cert.f)]
-        Bz = np.array([[float(p.coefficients[0]) if p.exponents else 0.0 for p in row]
-                       for row in cert.B]) / h[:, None]
+        fz = [
+            from_exact(p, states).substitute_affine(*sub).scale(1.0 / h[i])
+            for i, p in enumerate(cert.f)
+        ]
+        Bz = (
+            np.array(
+                [[float(p.coefficients[0]) if p.exponents else 0.0 for p in row] for row in cert.B]
+            )
+            / h[:, None]
+        )
         self.program = program = SOSProgram(states)
         mindegree = 0 if settings["equilibrium"] is not None else 1
         self.kappa = [
             program.new_free_poly(states, degree, mindegree=mindegree, name=f"k{a}")
             for a in range(m)
         ]
-        F = [fz[i] + sum((self.kappa[a].scale(Bz[i, a]) for a in range(m) if Bz[i, a]),
-                         Polynomial.zero(states)) for i in range(n)]
+        F = [
+            fz[i]
+            + sum(
+                (self.kappa[a].scale(Bz[i, a]) for a in range(m) if Bz[i, a]),
+                Polynomial.zero(states),
+            )
+            for i in range(n)
+        ]
         A = jacobian(tuple(F), states)
         C = contraction_matrix(Wz, tuple(F), A, PolyMatrix.from_numbers(Bz, states), None, lam)
         G = -C - PolyMatrix.from_numbers(np.diag(1.0 / h**2), states) * eps
@@ -243,8 +255,10 @@ def _exact_equilibrium(
     """Shift k's constant terms (exactly) so that ``f(x_eq) + B k(x_eq) = 0`` where B allows."""
     n, m = cert.nstates, len(cert.inputs)
     B = [[p.coefficients[0] if p.exponents else Fraction(0) for p in row] for row in cert.B]
-    r = [_value(cert.f[i], point) + sum(B[i][a] * _value(k[a], point) for a in range(m))
-         for i in range(n)]
+    r = [
+        _value(cert.f[i], point) + sum(B[i][a] * _value(k[a], point) for a in range(m))
+        for i in range(n)
+    ]
     # delta = -(B'B)^-1 B' r in rationals (B has full column rank for a CCM with inputs).
     BtB = [[sum(B[i][a] * B[i][b] for i in range(n)) for b in range(m)] for a in range(m)]
     rhs = [-sum(B[i][a] * r[i] for i in range(n)) for a in range(m)]
@@ -304,13 +318,19 @@ def _attempt(
         k = stage.law(sol.x)
         if settings["equilibrium"] is not None:
             k = _exact_equilibrium(cert, k, settings["equilibrium"])
-        fields = {"k": k, "lambda": Fraction(lam), "eps": eps,
-                  "equilibrium": settings["equilibrium"]}
+        fields = {
+            "k": k,
+            "lambda": Fraction(lam),
+            "eps": eps,
+            "equilibrium": settings["equilibrium"],
+        }
         candidate = dataclasses.replace(
             cert,
             extensions={**cert.extensions, "explicit": fields},
-            constraints=(*(c for c in cert.constraints if c.condition != CONDITION),
-                         stage.constraint_data(sol, eps)),
+            constraints=(
+                *(c for c in cert.constraints if c.condition != CONDITION),
+                stage.constraint_data(sol, eps),
+            ),
             verification=None,
             sha256="",
             sha256_ok=True,
@@ -379,7 +399,11 @@ def explicit_feedback(
     n, m = certificate.nstates, len(certificate.inputs)
     constant_b = all(p.is_constant() for row in certificate.B for p in row)
     raw = {
-        "degree": degree, "lambda": lam, "eps": eps, "maximize": maximize, "tol": tol,
+        "degree": degree,
+        "lambda": lam,
+        "eps": eps,
+        "maximize": maximize,
+        "tol": tol,
         "equilibrium": None if equilibrium is None else list(equilibrium),
         "multiplier_degree": multiplier_degree,
     }
@@ -428,7 +452,11 @@ def explicit_feedback(
             "verified",
             f"explicit law of degree {settings['degree']} proved at lambda_k = {rate:g} "
             "(u = u_ref + k(x) - k(x_ref); K = dk/dx is curl-free by construction)",
-            cert, rate, report, steps, times,
+            cert,
+            rate,
+            report,
+            steps,
+            times,
         )
     status = "infeasible" if set(statuses) == {"infeasible"} else "unverified"
     what = (
