@@ -404,6 +404,10 @@ def structural_rows(system, W: PolyMatrix, rho, congruence: np.ndarray, structur
     P = W.lie_derivative(system.f) - AW - AW.T
     if rho is not None and system.ninputs:
         P = P + (system.B @ system.B.T) * rho
+    elif rho is not None:
+        # No inputs with a multiplier: form transverse, whose rho multiplies f f'.
+        flow = PolyMatrix([[fi] for fi in system.f], states)
+        P = P + (flow @ flow.T) * rho
     T = PolyMatrix.from_numbers(congruence, states)
     rows += _odd_top_rows(T.T @ P @ T)
     rows += _odd_top_rows(W)
