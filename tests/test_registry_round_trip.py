@@ -36,6 +36,19 @@ DOMAINS = {
 }
 
 
+R2 = X1**2 + X2**2
+HOPF = [X1 - X2 - X1 * R2, X1 + X2 - X2 * R2]
+
+
+def ANNULUS():
+    return SemialgebraicSet(
+        [X1, X2],
+        [R2 - sp.Rational(16, 25), sp.Rational(36, 25) - R2],
+        center=[0, 0],
+        halfwidth=[1.2, 1.2],
+    )
+
+
 def _system(domain=None, inputs=True) -> System:
     if inputs:
         return System([X1, X2], ["u"], CUBIC, [[0], [1]], domain=domain, name="rt")
@@ -50,6 +63,11 @@ FORMS = {
     "guaranteed_cost": lambda: (
         System([X1, X2], ["u"], [X2, -X1 - X2], [[0], [1]], name="rt"),
         {"degree": 0, "objective": "guaranteed_cost", "cost": (np.eye(2), np.eye(1)), "eps": 1e-6},
+    ),
+    # The Hopf oscillator's unit-circle limit cycle, on the annulus 0.8 <= |x| <= 1.2.
+    "transverse": lambda: (
+        System([X1, X2], [], HOPF, [], domain=ANNULUS(), name="rt"),
+        {"degree": 0, "rho_degree": 0, "lam": 0.1, "multiplier_degree": 4, "form": "transverse"},
     ),
 }
 # extension -> (system, options).
@@ -92,6 +110,8 @@ def _round_trip(system, options, tmp_path):
     module = load_metric_module(write_metric_module(cert, tmp_path, report))
     assert module.VERIFIED is True and module.FORM == cert.form
     x = np.asarray(module.DOMAIN_BOX, float).mean(axis=0)
+    if not module.in_domain(x):  # an annulus: its witness point instead
+        x = np.array([float(v) for v in cert.domain.witness()])
     assert module.in_domain(x)
     C = module.condition_matrix(x[None, :])
     assert np.linalg.eigvalsh(C).max() <= -0.99 * module.EPS  # the certified inequality
