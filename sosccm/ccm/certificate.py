@@ -55,6 +55,7 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
         extensions[ext.name] = ext.fields(ccm, sol)
         key = f"extension_{ext.name}"
         result.times[key] = result.times.get(key, 0.0) + time.perf_counter() - start
+    claims.extensions = extensions  # an extension's margins may be its own fields
     imposed = {c for ext in ccm.extensions for c in ccm.extension_conditions[ext.name]}
     owners = {
         c: ext
@@ -77,7 +78,7 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
             T = owners[name].congruence(ccm, name)
             margin = certificate_extension(owners[name].name).margin(name, claims)
         else:
-            T = np.diag(1.0 / ccm.halfwidth).tolist()
+            T, margin = np.diag(1.0 / ccm.halfwidth).tolist(), schema.margin(name, claims)
         constraints.append(
             SOSConstraintData(
                 name=name,
@@ -134,3 +135,4 @@ class _Claims:
         self.eps = Fraction(result.eps)
         self.alpha1 = Fraction(result.alpha1)
         self.alpha2 = None if result.alpha2 is None else Fraction(result.alpha2)
+        self.extensions: dict = {}  # the extensions' fields, once computed
