@@ -7,7 +7,7 @@ coordinates ``x = c + H z`` of the program, with ``V_z(z) = V(c + H z)`` and
 ``f_z = H^-1 f``), it imposes on the domain (free polynomials ``t_o``,
 ``t_i`` of degree ``t_degree``)
 
-    -dV/dt + t_o (outer - V) - margin >= 0,    dV/dt + t_i (V - inner) - margin >= 0,
+    -dV/dt + t_o (outer - V) - margin >= 0,    dU/dt + t_i (U - inner) - margin >= 0     (U = V_inner, default V),
     sum_i (h_i f_z,i)^2 - flow_margin >= 0,
 
 and, globally (an SOS matrix, no multipliers),
@@ -38,6 +38,7 @@ __all__ = ["InvariantSynthesis", "INVARIANT_DEFAULTS"]
 
 INVARIANT_DEFAULTS: dict[str, Any] = {
     "V": None,
+    "V_inner": None,
     "inner": None,
     "outer": None,
     "margin": 1e-3,
@@ -76,6 +77,8 @@ class InvariantSynthesis(SynthesisExtension):
             if out[k] is None:
                 raise OptionError(f"{key}.{k}", "required")
         out["V"] = exact_from_expression(out["V"], system.states, f"{key}.V")
+        inner_v = out["V"] if out["V_inner"] is None else out["V_inner"]
+        out["V_inner"] = exact_from_expression(inner_v, system.states, f"{key}.V_inner")
         for k in ("inner", "outer", "margin", "flow_margin", "sigma", "offset"):
             v = out[k]
             try:
@@ -101,8 +104,10 @@ class InvariantSynthesis(SynthesisExtension):
         states = program.system.states
         c, h = program.center, program.halfwidth
         V = from_exact(s["V"], states).substitute_affine(states, np.diag(h), c)
+        U = from_exact(s["V_inner"], states).substitute_affine(states, np.diag(h), c)
         fz = program.f
         Vdot = polynomial_sum(V.diff(i) * fz[i] for i in range(len(states)))
+        Udot = polynomial_sum(U.diff(i) * fz[i] for i in range(len(states)))
         one = Polynomial.constant(states, 1.0)
 
         def number(v: Fraction) -> Polynomial:
@@ -114,7 +119,7 @@ class InvariantSynthesis(SynthesisExtension):
             "inner": sos.new_free_poly(states, s["t_degree"], name="invariant.t_inner"),
         }
         outer = -Vdot + t["outer"] * (number(s["outer"]) - V) - number(s["margin"])
-        inner = Vdot + t["inner"] * (V - number(s["inner"])) - number(s["margin"])
+        inner = Udot + t["inner"] * (U - number(s["inner"])) - number(s["margin"])
         flow = polynomial_sum((fz[i] * fz[i]).scale(h[i] ** 2) for i in range(len(states)))
         program.impose(PolyMatrix([[outer]], states), "invariant_outer")
         program.impose(PolyMatrix([[inner]], states), "invariant_inner")
@@ -141,6 +146,7 @@ class InvariantSynthesis(SynthesisExtension):
         }
         return {
             "V": s["V"],
+            "V_inner": s["V_inner"],
             "t_outer": t["outer"],
             "t_inner": t["inner"],
             **{k: s[k] for k in ("inner", "outer", "margin", "flow_margin", "sigma", "offset")},

@@ -1,15 +1,16 @@
 """Extension ``invariant``: the domain is a compact, forward-invariant annulus free of equilibria.
 
-For ``x' = f(x)`` and a polynomial ``V``, the domain must be exactly the
-annulus ``R = {inner <= V(x) <= outer}`` (a semialgebraic domain whose
-inequalities are ``V - inner`` and ``outer - V``, no equalities). With
-``dV/dt = grad V . f`` and polynomials ``t_o``, ``t_i`` of any sign, four
-1 x 1 conditions are claimed:
+For ``x' = f(x)`` and polynomials ``V`` (outer) and ``U`` (``V_inner``;
+the same ``V`` for an annulus between two level sets of one polynomial), the
+domain must be exactly ``R = {U(x) >= inner, V(x) <= outer}`` (a
+semialgebraic domain whose inequalities are ``U - inner`` and ``outer - V``,
+no equalities). With ``dV/dt = grad V . f`` and polynomials ``t_o``, ``t_i``
+of any sign, four 1 x 1 conditions are claimed:
 
 * ``invariant_outer``: ``-dV/dt + t_o (outer - V) >= margin`` on ``R``, so
-  ``dV/dt <= -margin < 0`` on the outer level set ``V = outer``;
-* ``invariant_inner``: ``dV/dt + t_i (V - inner) >= margin`` on ``R``, so
-  ``dV/dt >= margin > 0`` on the inner level set;
+  ``dV/dt <= -margin < 0`` on the outer boundary ``V = outer``;
+* ``invariant_inner``: ``dU/dt + t_i (U - inner) >= margin`` on ``R``, so
+  ``dU/dt >= margin > 0`` on the inner boundary ``U = inner``;
 * ``flow_nonzero``: ``f' f >= flow_margin > 0`` on ``R``: no equilibrium in it;
 * ``sublevel_bounded``: ``V - sigma x' x >= offset`` for **every** x (the
   constraint must carry no multiplier, which the verifier checks), so
@@ -40,7 +41,7 @@ __all__ = ["Invariant", "CONDITIONS", "GLOBAL_CONDITION"]
 
 CONDITIONS = ("invariant_outer", "invariant_inner", "flow_nonzero", "sublevel_bounded")
 GLOBAL_CONDITION = "sublevel_bounded"
-_POLYS = ("V", "t_outer", "t_inner")
+_POLYS = ("V", "V_inner", "t_outer", "t_inner")
 _NUMBERS = ("inner", "outer", "margin", "flow_margin", "sigma", "offset")
 
 
@@ -94,21 +95,25 @@ class Invariant(Extension):
 
     def module_constants(self, cert: Certificate) -> dict[str, Any]:
         fields = cert.extensions[self.name]
-        V = fields["V"]
+
+        def data(p: ExactPolynomial) -> dict[str, list]:
+            return {
+                "exponents": [list(e) for e in p.exponents],
+                "coefficients": [float(c) for c in p.coefficients],
+            }
+
         return {
-            "INVARIANT_V": {
-                "exponents": [list(e) for e in V.exponents],
-                "coefficients": [float(c) for c in V.coefficients],
-            },
+            "INVARIANT_V": data(fields["V"]),
+            "INVARIANT_U": data(fields["V_inner"]),
             "INVARIANT_LEVELS": [float(fields["inner"]), float(fields["outer"])],
         }
 
     def claim_lines(self, cert: Certificate) -> list[str]:
         f = cert.extensions[self.name]
         return [
-            f"Invariant region (extension 'invariant'): {float(f['inner']):g} <= V(x) <= "
-            f"{float(f['outer']):g} (V: INVARIANT_V) is the domain;",
-            "    dV/dt < 0 on V = outer, dV/dt > 0 on V = inner, |f| > 0 on it, and it is bounded,",
+            f"Invariant region (extension 'invariant'): U(x) >= {float(f['inner']):g}, V(x) <= "
+            f"{float(f['outer']):g} (U, V: INVARIANT_U, INVARIANT_V) is the domain;",
+            "    dV/dt < 0 on V = outer, dU/dt > 0 on U = inner, |f| > 0 on it, and it is bounded,",
             "so it is compact, forward invariant and free of equilibria.",
         ]
 

@@ -1,4 +1,4 @@
-"""Verifier of extension ``invariant``: the annulus ``inner <= V <= outer`` traps the flow.
+"""Verifier of extension ``invariant``: the region ``V_inner >= inner, V <= outer`` traps the flow.
 
 From the certificate alone, exactly: ``dV/dt = sum_i f_i dV/dx_i`` and the four
 1 x 1 matrices ``[-dV/dt + t_o (outer - V)]``, ``[dV/dt + t_i (V - inner)]``,
@@ -31,6 +31,16 @@ def _level(V: Poly, level: Fraction, sign: int, n: int) -> Poly:
     return out
 
 
+def _rate(V: Poly, f: list[Poly]) -> Poly:
+    """``dV/dt = sum_i f_i dV/dx_i``."""
+    out: Poly = {}
+    for i, fi in enumerate(f):
+        d = diff(V, i)
+        if d and fi:
+            add_into(out, mul(fi, d))
+    return out
+
+
 class InvariantVerifier(ExactExtension):
     """The exact matrices and checks of the invariant annulus."""
 
@@ -39,18 +49,13 @@ class InvariantVerifier(ExactExtension):
     def matrices(self, cert: Certificate, parts: MetricParts) -> dict[str, PolyMatrix]:
         fields = cert.extensions[self.name]
         n = parts.n
-        V = from_exact(fields["V"])
-        Vdot: Poly = {}
-        for i in range(n):
-            d = diff(V, i)
-            if d and parts.f[i]:
-                add_into(Vdot, mul(parts.f[i], d))
+        V, U = from_exact(fields["V"]), from_exact(fields["V_inner"])
         outer: Poly = {}
-        add_into(outer, Vdot, -1)
+        add_into(outer, _rate(V, parts.f), -1)
         add_into(outer, mul(from_exact(fields["t_outer"]), _level(V, fields["outer"], -1, n)))
         inner: Poly = {}
-        add_into(inner, Vdot)
-        add_into(inner, mul(from_exact(fields["t_inner"]), _level(V, fields["inner"], 1, n)))
+        add_into(inner, _rate(U, parts.f))
+        add_into(inner, mul(from_exact(fields["t_inner"]), _level(U, fields["inner"], 1, n)))
         flow: Poly = {}
         for fi in parts.f:
             add_into(flow, mul(fi, fi))
@@ -68,9 +73,9 @@ class InvariantVerifier(ExactExtension):
     def checks(self, cert: Certificate) -> list[CheckResult]:
         fields = cert.extensions[self.name]
         n = cert.nstates
-        V = from_exact(fields["V"])
+        V, U = from_exact(fields["V"]), from_exact(fields["V_inner"])
         expected = {
-            frozenset(_level(V, fields["inner"], 1, n).items()),
+            frozenset(_level(U, fields["inner"], 1, n).items()),
             frozenset(_level(V, fields["outer"], -1, n).items()),
         }
         domain = cert.domain
@@ -85,9 +90,9 @@ class InvariantVerifier(ExactExtension):
             CheckResult(
                 "invariant.domain",
                 exact,
-                "the domain is exactly the annulus inner <= V <= outer"
+                "the domain is exactly {V_inner >= inner, V <= outer}"
                 if exact
-                else "the domain is not exactly {V - inner >= 0, outer - V >= 0}: the level-set "
+                else "the domain is not exactly {V_inner - inner >= 0, outer - V >= 0}: the level-set "
                 "conditions would not bound it",
             )
         ]
