@@ -84,6 +84,15 @@ EXTENSIONS: dict = {
         ),
         {"degree": 2, "extensions": {"tube": {}}},
     ),
+    "invariant": lambda: (
+        System([X1, X2], [], HOPF, [], domain=ANNULUS(), name="rt"),
+        {
+            **FORMS["transverse"]()[1],
+            "extensions": {
+                "invariant": {"V": R2, "inner": sp.Rational(16, 25), "outer": sp.Rational(36, 25)}
+            },
+        },
+    ),
     "explicit": lambda: (
         _system(Box([X1, X2], [-1, -1], [1, 1])),
         {"degree": 2, "extensions": {"explicit": {"degree": 3, "lambda": 0.5}}},
