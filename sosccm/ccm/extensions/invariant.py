@@ -85,7 +85,7 @@ class InvariantSynthesis(SynthesisExtension):
                 out[k] = Fraction(v) if isinstance(v, (int, float, Fraction)) else Fraction(str(v))
             except (TypeError, ValueError, ZeroDivisionError):
                 raise OptionError(f"{key}.{k}", "expected a number") from None
-        if not out["inner"] < out["outer"]:
+        if out["V_inner"] == out["V"] and not out["inner"] < out["outer"]:
             raise OptionError(key, "inner must be below outer")
         for k in ("margin", "flow_margin", "sigma"):
             if out[k] <= 0:

@@ -63,7 +63,7 @@ class Invariant(Extension):
         }
         for k in _NUMBERS:
             out[k] = parse_number(require(data, k, where), join(where, k))
-        if not out["inner"] < out["outer"]:
+        if out["V_inner"] == out["V"] and not out["inner"] < out["outer"]:
             raise CertificateError(f"{where}: inner must be below outer")
         for k in ("margin", "flow_margin", "sigma"):
             if out[k] <= 0:
