@@ -184,6 +184,10 @@ class Semialgebraic(Domain):
         }
         if self.point is not None:
             body["witness"] = [system_file_number(v) for v in self.point]
+        n = len(self.variables)
+        if self.center != (Fraction(0),) * n or self.halfwidth != (Fraction(1),) * n:
+            body["center"] = [system_file_number(v) for v in self.center]
+            body["halfwidth"] = [system_file_number(v) for v in self.halfwidth]
         return {"semialgebraic": body}
 
     def module_polynomials(self) -> tuple[ExactPolynomial, ...]:
@@ -321,9 +325,14 @@ def _expression(p: ExactPolynomial, names: Sequence[str]) -> str:
 
 
 def parse(body: Any, reader: Any, where: str) -> Semialgebraic:
-    """Read ``domain.semialgebraic: {inequalities: [...], equalities: [...], witness: [...]}``."""
+    """Read ``domain.semialgebraic: {inequalities: [...], equalities: [...], witness: [...]}``.
+
+    Optional ``center`` and ``halfwidth`` (n numbers each) give the box the
+    SOS program is scaled to (default: unscaled).
+    """
     spec = reader.mapping(body, where)
-    reader.keys(spec, where, (), ("inequalities", "equalities", "witness"))
+    keys = ("inequalities", "equalities", "witness", "center", "halfwidth")
+    reader.keys(spec, where, (), keys)
     parts: dict[str, list[ExactPolynomial]] = {}
     for key in ("inequalities", "equalities"):
         key_where = f"{where}.{key}"
@@ -339,9 +348,18 @@ def parse(body: Any, reader: Any, where: str) -> Semialgebraic:
     witness = None
     if spec.get("witness") is not None:
         witness = reader.exact_vector(spec["witness"], f"{where}.witness", n)
+    scaling = {
+        key: reader.exact_vector(spec[key], f"{where}.{key}", n)
+        for key in ("center", "halfwidth")
+        if spec.get(key) is not None
+    }
     try:
         domain = Semialgebraic(
-            reader.state_names, parts["inequalities"], parts["equalities"], witness=witness
+            reader.state_names,
+            parts["inequalities"],
+            parts["equalities"],
+            witness=witness,
+            **scaling,
         )
     except DimensionError as exc:
         raise reader.error(f"{where}.witness", str(exc).split(": ", 2)[-1]) from None
