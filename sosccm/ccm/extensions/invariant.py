@@ -22,8 +22,10 @@ from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import sympy
 
 from ...errors import OptionError
+from ...expression import ExpressionError, parse_expression, parse_number
 from ...poly import PolyMatrix, Polynomial, polynomial_sum
 from ...poly.exact_io import exact_from_expression, from_exact, to_exact
 from .base import SynthesisExtension, register
@@ -55,6 +57,17 @@ _MARGINS = {
 }
 
 
+def _polynomial(value: Any, system: System, where: str) -> Any:
+    """An exact polynomial in the states; text goes through the safe expression parser."""
+    if isinstance(value, str):
+        symbols = {s: sympy.Symbol(s) for s in system.states}
+        try:
+            value = parse_expression(value, symbols, where)
+        except ExpressionError as exc:
+            raise OptionError(where, str(exc)) from None
+    return exact_from_expression(value, system.states, where)
+
+
 class InvariantSynthesis(SynthesisExtension):
     """``metric.extensions.invariant: {V, inner, outer, ...}`` (see the module docstring)."""
 
@@ -76,14 +89,16 @@ class InvariantSynthesis(SynthesisExtension):
         for k in ("V", "inner", "outer"):
             if out[k] is None:
                 raise OptionError(f"{key}.{k}", "required")
-        out["V"] = exact_from_expression(out["V"], system.states, f"{key}.V")
+        out["V"] = _polynomial(out["V"], system, f"{key}.V")
         inner_v = out["V"] if out["V_inner"] is None else out["V_inner"]
-        out["V_inner"] = exact_from_expression(inner_v, system.states, f"{key}.V_inner")
+        out["V_inner"] = _polynomial(inner_v, system, f"{key}.V_inner")
         for k in ("inner", "outer", "margin", "flow_margin", "sigma", "offset"):
             v = out[k]
             try:
+                if isinstance(v, str):  # a system file's "6/5": the safe parser, exactly
+                    v = parse_number(v, f"{key}.{k}")
                 out[k] = Fraction(v) if isinstance(v, (int, float, Fraction)) else Fraction(str(v))
-            except (TypeError, ValueError, ZeroDivisionError):
+            except (TypeError, ValueError, ZeroDivisionError, ExpressionError):
                 raise OptionError(f"{key}.{k}", "expected a number") from None
         if out["V_inner"] == out["V"] and not out["inner"] < out["outer"]:
             raise OptionError(key, "inner must be below outer")
