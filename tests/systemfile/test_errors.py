@@ -196,7 +196,7 @@ CASES = [
     (
         with_("metric.form", "bperb"),
         "metric.form",
-        "must be one of analysis, bperp, guaranteed_cost, rho, got string 'bperb' (did you mean 'bperp'?)",
+        "must be one of analysis, bperp, guaranteed_cost, rho, transverse, got string 'bperb' (did you mean 'bperp'?)",
     ),
     (
         with_("metric.depends_on", ["x1", "xx2"]),
