@@ -48,7 +48,7 @@ def test_van_der_pol_cycle_is_certified_and_attracts(tmp_path):
     down = np.where((y[:-1] > 0) & (y[1:] <= 0))[0]
     period = np.diff(t[down]).mean()
     assert abs(period - 6.6633) < 2e-3
-    orbit = sol.sol(np.linspace(t[down[0]], t[down[0]] + period, 2000)).T
+    orbit = sol.sol(np.linspace(t[down[0]], t[down[0]] + period, 40_000)).T
     assert np.all(module.in_domain(orbit))
     # Solutions from the region stay in it and converge to the orbit.
     rng = np.random.default_rng(3)
