@@ -174,6 +174,8 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
     "domain.semialgebraic.inequalities": {"type": "array", "items": _EXPRESSION},
     "domain.semialgebraic.equalities": {"type": "array", "items": _EXPRESSION},
     "domain.semialgebraic.witness": {"type": "array", "items": _EXACT},
+    "domain.semialgebraic.center": {"type": "array", "items": _EXACT},
+    "domain.semialgebraic.halfwidth": {"type": "array", "items": _EXACT},
 }
 
 
