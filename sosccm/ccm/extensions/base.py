@@ -97,10 +97,6 @@ class SynthesisExtension(ABC):
     def fields(self, program: CCMProgram, solution: SOSSolution) -> dict[str, Any]:
         """Its certificate fields at the solution."""
 
-    def claim(self, program: CCMProgram, condition: str) -> tuple[list, Any] | None:
-        """``(T, margin)`` of one of its conditions for the certificate (None: not its own)."""
-        return None
-
     def second_stage(self, result: CCMResult, settings: Mapping[str, Any]) -> CCMResult:
         """A stage-2 extension's search on a verified stage-1 result (default: unchanged)."""
         return result

@@ -49,12 +49,6 @@ INVARIANT_DEFAULTS: dict[str, Any] = {
     "offset": -1.0,
     "t_degree": 2,
 }
-_MARGINS = {
-    "invariant_outer": "margin",
-    "invariant_inner": "margin",
-    "flow_nonzero": "flow_margin",
-    "sublevel_bounded": "offset",
-}
 
 
 def _polynomial(value: Any, system: System, where: str) -> Any:
@@ -147,9 +141,9 @@ class InvariantSynthesis(SynthesisExtension):
         constraint = sos.add_sos_matrix(PolyMatrix([[bounded]], states), name="sublevel_bounded")
         program.constraints["sublevel_bounded"] = constraint
 
-    def claim(self, program: CCMProgram, condition: str) -> tuple[list, Any] | None:
-        key = _MARGINS.get(condition)
-        return None if key is None else ([[1]], self._settings(program)[key])
+    def congruence(self, program: CCMProgram, condition: str) -> list[list[float]]:
+        """Its conditions are 1 x 1: T = [[1]] (margins: the certificate side's)."""
+        return [[1.0]]
 
     def fields(self, program: CCMProgram, solution: SOSSolution) -> dict[str, Any]:
         s = self._settings(program)
