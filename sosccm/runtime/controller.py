@@ -28,6 +28,10 @@ gamma_s`` and ``E = int gamma_s' v ds`` its energy.
 
   the closed form of the one-constraint QP of the robust-CCM literature
   (Singh et al., 2019). For a CCM, ``a = 0`` implies the constraint holds.
+* ``mode="explicit"`` (modules whose certificate carries extension
+  ``explicit``): the proved explicit law ``u = u_ref + k(x) - k(x_ref)``, no
+  path at all (``K = dk/dx`` is curl-free by construction; the closed loop
+  contracts at ``EXPLICIT_LAMBDA``, see docs/explicit_feedback.md).
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ from .geodesic import GeodesicError, GeodesicSolver
 
 __all__ = ["CCMController", "ControlDiagnostics", "OutsideDomainWarning", "NO_FEEDBACK_REASON"]
 
-_MODES = ("geodesic", "line", "min_norm")
+_MODES = ("geodesic", "line", "min_norm", "explicit")
 
 #: The reason of the last-resort fallback: no feedback at all, ``u = u_ref``.
 NO_FEEDBACK_REASON = (
@@ -71,7 +75,8 @@ class ControlDiagnostics:
     mode : str
         Controller mode (``"geodesic"``, ``"line"`` or ``"min_norm"``).
     path : str
-        Path actually used: ``"geodesic"``, ``"line"`` or ``"none"`` (the
+        Path actually used: ``"geodesic"``, ``"line"``, ``"explicit"`` (the
+        explicit law, no path; energy and rates are NaN) or ``"none"`` (the
         metric failed on the line too and ``u = u_ref`` was returned).
     energy : float
         Riemannian energy of that path (an upper bound on the geodesic
@@ -236,7 +241,20 @@ class CCMController:
             )
         self.metric = metric
         self.mode = mode
-        self.rate = float(metric.LAMBDA if rate is None else rate)
+        default_rate = metric.EXPLICIT_LAMBDA if mode == "explicit" else metric.LAMBDA
+        self.rate = float(default_rate if rate is None else rate)
+        self._k_difference = None
+        if mode == "explicit":
+            pair = getattr(metric, "k_difference", None)
+            k = metric.k
+            self._k_difference = pair if callable(pair) else (lambda a, b: k(a) - k(b))
+        self._explicit_pending = {
+            "path": "explicit",
+            "v": None,
+            "energy": np.nan,
+            "iterations": 0,
+            "converged": True,
+        }
         self.geodesic = GeodesicSolver(
             metric,
             degree,
@@ -293,7 +311,7 @@ class CCMController:
         fused = getattr(metric, "W_rho_B", None) if mode != "min_norm" else None
         self._fused = planned(metric, "W_rho_B", self.line_nodes) if callable(fused) else None
         self._warned_domain = False
-        self._pending: dict[str, Any] | None = None
+        self._pending: dict[str, Any] | tuple | None = None
         self._diagnostics: ControlDiagnostics | None = None
 
     def reset(self) -> None:
@@ -333,6 +351,8 @@ class CCMController:
             domain; every such step is flagged in `last_diagnostics`.
         """
         start = time.perf_counter()
+        if self._k_difference is not None:
+            return self._explicit(x, x_ref, u_ref, start)
         x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
         straight_inside = None  # whether the segment is in the domain, once known
         if self.mode == "line":
@@ -400,7 +420,11 @@ class CCMController:
         # Built on first access, so a control step that nobody inspects does
         # not pay for the extra f and B evaluations of the rate.
         if self._diagnostics is None and self._pending is not None:
-            self._diagnostics = self._build_diagnostics(self._pending)
+            pending = self._pending
+            if isinstance(pending, tuple):  # an explicit step (see _explicit)
+                keys = ("x", "x_ref", "u_ref", "u", "in_domain", "reason", "solve_time")
+                pending = {**self._explicit_pending, **dict(zip(keys, pending, strict=True))}
+            self._diagnostics = self._build_diagnostics(pending)
         return self._diagnostics
 
     # -- pieces --------------------------------------------------------------
@@ -529,6 +553,46 @@ class CCMController:
                 integral = (v * wrho[:, None]).reshape(-1).dot(B)
         return u_ref - (integral if self._gain is None else self._gain.dot(integral))
 
+    def _explicit(self, x, x_ref, u_ref, start: float) -> np.ndarray:
+        """``u_ref + k(x) - k(x_ref)``: the proved explicit law (no path, no solve).
+
+        Arguments are checked as in :meth:`_arguments` (float arrays of the
+        right shapes, finite), with the lists it makes reused by the domain
+        test, which is on the two states: the claim needs the closed loop's
+        states in the domain (a box needs no call into the module).
+        """
+        if not (
+            type(x) is type(x_ref) is type(u_ref) is np.ndarray
+            and x.dtype == x_ref.dtype == u_ref.dtype == _FLOAT
+            and x.shape == x_ref.shape == self._state_shape
+            and u_ref.shape == self._input_shape
+        ):
+            x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
+        xl, rl = x.tolist(), x_ref.tolist()
+        if not math.isfinite(sum(xl) + sum(rl) + sum(u_ref.tolist())):
+            x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)  # raises, naming the argument
+        u = self._k_difference(x, x_ref) + u_ref
+        reason = None
+        if not math.isfinite(sum(u.tolist())):
+            u, reason = u_ref.copy(), "non-finite explicit law; returned u_ref"
+        kind, data = self._domain
+        if kind == "global":
+            inside = True
+        elif kind == "box":
+            lo, hi = data
+            inside = all(a <= p <= b for p, a, b in zip(xl, lo, hi)) and all(  # noqa: B905
+                a <= q <= b
+                for q, a, b in zip(rl, lo, hi)  # noqa: B905 - lengths checked
+            )
+        else:
+            inside = bool(np.all(self.metric.in_domain(np.stack([x_ref, x]))))
+        if not inside:
+            self._warn_outside()
+        # A tuple: the dict of the diagnostics is made only when they are read.
+        self._pending = (x, x_ref, u_ref, u, inside, reason, time.perf_counter() - start)
+        self._diagnostics = None
+        return u
+
     def _feedback(self, path, x, x_ref, u_ref, points, v, energy, integral=None) -> np.ndarray:
         if path == "none":
             return u_ref
@@ -608,7 +672,7 @@ class CCMController:
 
     def _build_diagnostics(self, p: dict[str, Any]) -> ControlDiagnostics:
         energy = p["energy"]
-        if p["path"] == "none":
+        if p["path"] in ("none", "explicit"):
             rate = np.nan
         else:
             with np.errstate(over="ignore", invalid="ignore"):
