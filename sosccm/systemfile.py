@@ -32,6 +32,7 @@ import yaml
 
 from sosccm._files import InputFileError, read_input_text
 from sosccm.ccm.options import CCMOptions, LambdaSearch
+from sosccm.ccm.remainder import DEFAULT_FIT_DEGREE
 from sosccm.ccm.system import System
 from sosccm.certificate.domains import Domain, Everywhere, system_file_kinds
 from sosccm.certificate.jsonpath import IDENTIFIER_RE, NAME_RE
@@ -40,9 +41,13 @@ from sosccm.errors import ArgumentError, OptionError, SolverNotInstalled, SOSCCM
 from sosccm.expression import (
     ExpressionError,
     expand_exactly,
+    parse_analytic_expression,
+    parse_constant,
     parse_expression,
     parse_number,
+    parse_parameters,
     parse_polynomial,
+    rational_enclosure,
 )
 from sosccm.limits import (
     MAX_DISTURBANCES,
@@ -170,7 +175,9 @@ class SystemSpec:
     inputs : tuple of sympy.Symbol
         The inputs u (may be empty: contraction analysis).
     f : tuple of sympy.Expr
-        Drift f(x), one polynomial per state.
+        Drift f(x), one expression per state: a polynomial, or (on a box
+        domain) polynomials in ``sin``, ``cos``, ``exp`` of polynomials and
+        ``pi``, with the file's ``parameters`` substituted exactly.
     B : sympy.ImmutableMatrix, shape (n, m)
         Input matrix B(x), polynomial in the states.
     Bw : sympy.ImmutableMatrix, shape (n, p), or None
@@ -192,6 +199,8 @@ class SystemSpec:
     source : str
         The file the spec was read from (``"<dict>"`` for dicts); ignored
         by ``==``.
+    fit_degree : int
+        Total degree of the polynomial fits of non-polynomial terms of f.
     """
 
     name: str
@@ -206,6 +215,7 @@ class SystemSpec:
     description: str | None = None
     units: dict[str, str] = field(default_factory=dict)
     source: str = field(default="<dict>", compare=False)
+    fit_degree: int = DEFAULT_FIT_DEGREE
 
     @property
     def nstates(self) -> int:
@@ -220,7 +230,14 @@ class SystemSpec:
     def to_system(self) -> System:
         """The :class:`~sosccm.ccm.System` the file describes."""
         return System(
-            self.states, self.inputs, self.f, self.B, self.Bw, domain=self.domain, name=self.name
+            self.states,
+            self.inputs,
+            self.f,
+            self.B,
+            self.Bw,
+            domain=self.domain,
+            name=self.name,
+            fit_degree=self.fit_degree,
         )
 
     def to_options(self, **overrides: Any) -> CCMOptions:
@@ -487,6 +504,8 @@ SECTION_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
         ("name", "states", "dynamics"),
         (
             "description",
+            "parameters",
+            "fit_degree",
             "inputs",
             "input_matrix",
             "disturbance_matrix",
@@ -547,6 +566,8 @@ class _Parser:
     def __init__(self, source: str) -> None:
         self.source = source
         self.inputs: tuple[str, ...] = ()
+        # Named exact constants (the file's ``parameters``), usable everywhere.
+        self.parameters: dict[str, sympy.Rational] = {}
         # Terms of all expressions read so far, as estimated before expanding.
         self.terms = 0
 
@@ -617,7 +638,7 @@ class _Parser:
         """A number read exactly: a YAML number, or a constant expression such as ``"1/3"``."""
         if isinstance(value, str):
             try:
-                expr = parse_expression(value, {}, where)
+                expr = parse_expression(value, {}, where, parameters=self.parameters)
             except ExpressionError as exc:
                 raise self.error(exc.where, exc.problem) from None
             if not expr.is_Rational:
@@ -678,9 +699,13 @@ class _Parser:
                         "x' = f(x) + B(x) u, so f, B and the domain depend on the states only",
                     )
         try:
-            parsed = parse_polynomial(value, states, where)
+            parsed = parse_polynomial(value, states, where, parameters=self.parameters)
         except ExpressionError as exc:
-            raise self.error(exc.where, exc.problem) from None
+            problem = exc.problem
+            if problem.startswith("function call not allowed") or "'pi'" in problem:
+                problem += " (only dynamics may use sin, cos, exp and pi; B(x), Bw(x) and "
+                problem += "domain generators must be polynomial)"
+            raise self.error(exc.where, problem) from None
         self.terms += parsed.terms
         if self.terms > MAX_TOTAL_TERMS:
             raise self.error(
@@ -784,6 +809,14 @@ class _Parser:
             if input_name in state_names:
                 raise self.error(_join("inputs", i), f"{input_name!r} is already a state name")
         states = {name: sympy.Symbol(name) for name in state_names}
+        if "parameters" in data:
+            try:
+                self.parameters = parse_parameters(
+                    data["parameters"], "parameters", reserved=(*state_names, *input_names)
+                )
+            except ExpressionError as exc:
+                raise self.error(exc.where, exc.problem) from None
+        fit_degree = self.fit_degree(data.get("fit_degree", DEFAULT_FIT_DEGREE))
 
         f = self.dynamics(data["dynamics"], states, input_names)
         B = self.input_matrix(data, states, input_names)
@@ -791,8 +824,18 @@ class _Parser:
         self.inputs = input_names
         domain = self.domain(data.get("domain"), states)
         self.domain_extent(domain, data.get("domain"))
+        self.analytic_domain(f, domain, state_names)
         try:
-            system = System(tuple(states.values()), input_names, f, B, Bw, domain=domain, name=name)
+            system = System(
+                tuple(states.values()),
+                input_names,
+                f,
+                B,
+                Bw,
+                domain=domain,
+                name=name,
+                fit_degree=fit_degree,
+            )
         except SOSCCMError as exc:
             raise self.error("", str(exc)) from None
         options = self.metric(data.get("metric"), system, self.solver(data.get("solver")))
@@ -813,7 +856,54 @@ class _Parser:
             description=description,
             units=units,
             source=self.source,
+            fit_degree=fit_degree,
         )
+
+    def fit_degree(self, value: object) -> int:
+        """``fit_degree``: the total degree of the polynomial fits of sin, cos and exp terms."""
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 12:
+            raise self.error("fit_degree", f"expected an integer in 1..12, got {_kind(value)}")
+        return value
+
+    def analytic_domain(
+        self, f: Sequence[sympy.Expr], domain: Domain, state_names: Sequence[str]
+    ) -> None:
+        """Non-polynomial dynamics need a box: the fits' remainders are bounded on it."""
+        for name, fi in zip(state_names, f, strict=True):
+            calls = sorted(
+                {str(a.func) for a in fi.atoms(sympy.sin, sympy.cos, sympy.exp)}
+                | ({"pi"} if fi.atoms(sympy.NumberSymbol) else set())
+            )
+            if calls and domain.kind != "box":
+                what = "the global problem" if domain.kind == "global" else f"a {domain.kind}"
+                raise self.error(
+                    "domain",
+                    f"dynamics.{name} uses {', '.join(calls)}: non-polynomial dynamics are "
+                    "replaced by polynomial fits with remainders bounded on a compact box; "
+                    f"give domain.box, not {what}",
+                )
+
+    def analytic(
+        self, value: object, where: str, states: Mapping[str, sympy.Symbol], inputs: Sequence[str]
+    ) -> sympy.Expr:
+        """One component of f: a polynomial, or sin, cos, exp of polynomials and pi."""
+        symbols = {**states, **{u: sympy.Symbol(u) for u in inputs}}
+        try:
+            parsed = parse_analytic_expression(
+                value, symbols, where, parameters=self.parameters, polynomial_in=tuple(inputs)
+            )
+        except ExpressionError as exc:
+            raise self.error(exc.where, exc.problem) from None
+        if parsed.is_polynomial:
+            return self.expression(value, where, states, inputs)
+        used = sorted(str(s) for s in parsed.expr.free_symbols if str(s) in inputs)
+        if used:
+            raise self.error(
+                where,
+                f"input {used[0]!r} may not appear here: the system is x' = f(x) + B(x) u, so "
+                "f, B and the domain depend on the states only",
+            )
+        return parsed.expr
 
     def dynamics(
         self, value: object, states: Mapping[str, sympy.Symbol], inputs: Sequence[str]
@@ -823,7 +913,7 @@ class _Parser:
         # "did you mean" hint for a misspelt state as well.
         self.keys(data, "dynamics", tuple(states))
         return tuple(
-            self.expression(data[name], f"dynamics.{name}", states, inputs) for name in states
+            self.analytic(data[name], f"dynamics.{name}", states, inputs) for name in states
         )
 
     def input_matrix(
@@ -1074,6 +1164,28 @@ class _DomainReader:
         self.list = parser.list
         self.exact = parser.exact
 
+    def bound(self, value: object, where: str, side: str) -> sympy.Rational:
+        """A box bound: a number, a parameter or a constant with ``pi`` (``-pi/3``).
+
+        A bound that is not rational is rounded outward (``side`` is
+        ``"lower"`` or ``"upper"``) to a multiple of 2^-40, from a guaranteed
+        enclosure, so the certified box contains the written one.
+        """
+        if not isinstance(value, str):
+            return self.exact(value, where)
+        try:
+            expr = parse_constant(value, where, parameters=self.parser.parameters)
+            lo, hi = rational_enclosure(expr, where)
+        except ExpressionError as exc:
+            raise self.error(exc.where, exc.problem) from None
+        self.parser.in_range(float(abs(hi)) if side == "upper" else float(abs(lo)), where, value)
+        if lo == hi:
+            return sympy.Rational(lo.numerator, lo.denominator)
+        scale = 2**40
+        if side == "lower":
+            return sympy.Rational(math.floor(lo * scale), scale)
+        return sympy.Rational(math.ceil(hi * scale), scale)
+
     def exact_vector(self, value: object, where: str, n: int) -> list[sympy.Rational]:
         items = self.list(value, where)
         if len(items) != n:
@@ -1122,6 +1234,8 @@ def _spec_to_dict(spec: SystemSpec) -> dict[str, Any]:
     }
     if spec.description is not None:
         out["description"] = spec.description
+    if spec.fit_degree != DEFAULT_FIT_DEGREE:
+        out["fit_degree"] = spec.fit_degree
     if spec.inputs:
         out["input_matrix"] = matrix(spec.B)
     if spec.Bw is not None:

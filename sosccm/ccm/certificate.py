@@ -47,7 +47,7 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
     states = system.states
     n = len(states)
     schema = certificate_form(ccm.options.form)
-    claims = _Claims(result)
+    claims = _Claims(result, ccm.options.form)
     # The extensions' fields first: they may re-solve their own conditions.
     extensions = {}
     for ext in ccm.extensions if with_extensions else ():
@@ -71,7 +71,8 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
         # The main condition's congruence comes from the form (for B-perp,
         # exact rationals); the metric bounds use H^-1; an extension's
         # conditions, the extension's.
-        margin = schema.margin(name, claims)
+        # The form's condition: its margin plus what extensions add to it.
+        margin = Certificate.margin(claims, name)
         if name == ccm.form.condition:
             T = ccm.form.certificate_congruence(ccm)
         elif name in owners:
@@ -109,7 +110,10 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
         name=system.name,
         states=states,
         inputs=system.inputs,
-        f=tuple(to_exact(fi, states) for fi in system.f),
+        # Fitted dynamics: the exact fits the remainder bounds are about.
+        f=system.model.exact_fits()
+        if system.model is not None
+        else tuple(to_exact(fi, states) for fi in system.f),
         B=_matrix(system.B, states) if system.ninputs else tuple(() for _ in range(n)),
         Bw=None if system.Bw is None else _matrix(system.Bw, states),
         domain=system.domain if system.domain is not None else Everywhere(states),
@@ -131,7 +135,9 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
 class _Claims:
     """The claimed numbers of a result, read exactly as the certificate will hold them."""
 
-    def __init__(self, result) -> None:
+    def __init__(self, result, form: str) -> None:
+        self.form = form
+        self.extensions: dict = {}
         self.eps = Fraction(result.eps)
         self.alpha1 = Fraction(result.alpha1)
         self.alpha2 = None if result.alpha2 is None else Fraction(result.alpha2)

@@ -354,7 +354,13 @@ class CCMOptions:
         if not isinstance(self.extensions, Mapping):
             raise OptionError("extensions", "expected a mapping of extension names to settings")
         out = {}
-        for name, settings in self.extensions.items():
+        wanted = dict(self.extensions)
+        for name, ext in synthesis_extensions().items():
+            # An extension the system needs (the remainder of fitted dynamics)
+            # is always on: without it the claim would not be about the system.
+            if name not in wanted and ext.required(system):
+                wanted[name] = {}
+        for name, settings in wanted.items():
             key = f"extensions.{name}"
             v.choice(name, "extensions", tuple(synthesis_extensions()))
             ext = synthesis_extension(name)

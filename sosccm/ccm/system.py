@@ -5,11 +5,13 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
+import sympy
 
-from ..certificate.domains import Domain, Everywhere
+from ..certificate.domains import Box, Domain, Everywhere
 from ..certificate.jsonpath import file_name, identifier
 from ..errors import ArgumentError, CertificateError, DimensionError, PolynomialError
 from ..limits import (
@@ -19,7 +21,8 @@ from ..limits import (
     OUT_OF_REACH,
     domain_extent_problem,
 )
-from ..poly import PolyMatrix, Polynomial, from_sympy, jacobian
+from ..poly import PolyMatrix, Polynomial, from_sympy, jacobian, to_sympy
+from .remainder import DEFAULT_FIT_DEGREE, RemainderModel, polynomial_model
 
 __all__ = ["System"]
 
@@ -104,15 +107,25 @@ class System:
         :class:`~sosccm.Ellipsoid`, ``Ball`` or
         :class:`~sosccm.SemialgebraicSet` in the states. None means global.
     name : str, optional
+    fit_degree : int, optional
+        Total degree of the Chebyshev fits of non-polynomial terms of `f`
+        (default 6; see ``docs/nonpolynomial.md``).
 
     Attributes
     ----------
     states, inputs : tuple of str
     f : tuple of Polynomial
+        The polynomial drift the SOS program uses: `f` itself, or, when `f`
+        has ``sin``, ``cos``, ``exp`` or ``pi`` terms, their polynomial fits.
     B : PolyMatrix, shape (n, m)
     Bw : PolyMatrix or None
     domain : Domain or None
     name : str
+    model : RemainderModel or None
+        For non-polynomial `f` (which needs a box domain): the true drift,
+        the fits and the rigorous bounds ``|f - p| <= d``, ``|A - A_p| <= D``
+        on the box; the ``remainder`` extension turns them into a robust
+        margin so that certificates hold for the true dynamics.
     """
 
     states: tuple[str, ...]
@@ -122,6 +135,7 @@ class System:
     Bw: PolyMatrix | None
     domain: Domain | None
     name: str
+    model: RemainderModel | None
 
     def __init__(
         self,
@@ -132,6 +146,7 @@ class System:
         Bw=None,
         domain: Domain | None = None,
         name: str = "system",
+        fit_degree: int = DEFAULT_FIT_DEGREE,
     ):
         xs = _names(states, "state")
         us = _names(inputs, "input")
@@ -150,6 +165,12 @@ class System:
             raise DimensionError(
                 f"System: f has {len(f)} components but there are {len(xs)} states"
             )
+        if isinstance(domain, Everywhere):
+            domain = None  # the global problem: no generators, no multipliers
+        model = None
+        if any(_is_analytic(fi) for fi in f):
+            model = _remainder_model(f, xs, domain, fit_degree)
+            f = list(model.fits)
         fs = []
         for i, fi in enumerate(f):
             p = fi if isinstance(fi, Polynomial) else from_sympy(fi, xs, where=f"f[{xs[i]}]")
@@ -173,8 +194,6 @@ class System:
             if Bm.shape[1]:
                 raise DimensionError("System: B has columns but no inputs are declared")
         Bwm = None if Bw is None else _matrix(Bw, xs, len(xs), "Bw")
-        if isinstance(domain, Everywhere):
-            domain = None  # the global problem: no generators, no multipliers
         if domain is not None:
             if not isinstance(domain, Domain):
                 raise DimensionError(
@@ -193,6 +212,7 @@ class System:
             ("Bw", Bwm),
             ("domain", domain),
             ("name", _system_name(name)),
+            ("model", model),
         ]:
             object.__setattr__(self, key, value)
 
@@ -325,6 +345,42 @@ class System:
             f"System(name={self.name!r}, states={self.states}, inputs={self.inputs}, "
             f"domain={type(self.domain).__name__ if self.domain else 'global'})"
         )
+
+
+def _is_analytic(value: Any) -> bool:
+    """Whether a component of f is a sympy expression with sin, cos, exp or pi."""
+    if not isinstance(value, sympy.Basic):
+        return False
+    return bool(value.atoms(sympy.sin, sympy.cos, sympy.exp, sympy.NumberSymbol))
+
+
+def _remainder_model(
+    f: Sequence[Any], xs: tuple[str, ...], domain: Domain | None, degree: int
+) -> RemainderModel:
+    """Fit the non-polynomial terms of `f` on the box `domain` (see :mod:`.remainder`)."""
+    if not isinstance(domain, Box):
+        what = "no domain (the global problem)" if domain is None else f"a {domain.kind} domain"
+        raise DimensionError(
+            "System: f has sin, cos, exp or pi terms, which are replaced by polynomial fits "
+            f"with rigorous remainders on a box; give a box domain, not {what}"
+        )
+    if isinstance(degree, bool) or not isinstance(degree, int) or not 1 <= degree <= 12:
+        raise DimensionError(f"System: fit_degree must be an integer in 1..12, got {degree!r}")
+    symbols = tuple(sympy.Symbol(x) for x in xs)
+    exprs = []
+    for i, fi in enumerate(f):
+        if isinstance(fi, Polynomial):
+            fi = to_sympy(fi)
+        expr = sympy.sympify(fi)
+        expr = expr.subs({s: sympy.Symbol(str(s)) for s in expr.free_symbols})
+        unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in xs)
+        if unknown:
+            raise PolynomialError(f"System: f[{xs[i]}] uses {', '.join(unknown)}, not a state")
+        exprs.append(expr)
+    box = tuple(
+        (Fraction(lo), Fraction(hi)) for lo, hi in zip(domain.lower, domain.upper, strict=True)
+    )
+    return polynomial_model(exprs, symbols, box, degree=degree)
 
 
 def _real_matrix(value: Any, where: str, what: str) -> np.ndarray:

@@ -86,6 +86,17 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
         "description": "names the output files",
     },
     "description": {"type": ["string", "null"]},
+    "parameters": {
+        "type": "object",
+        "description": "named exact constants usable in every expression and bound",
+        "additionalProperties": _EXACT,
+    },
+    "fit_degree": {
+        "type": "integer",
+        "minimum": 1,
+        "maximum": 12,
+        "description": "total degree of the polynomial fits of sin, cos and exp in dynamics",
+    },
     "states": {**_NAMES, "minItems": 1, "maxItems": MAX_STATES, "uniqueItems": True},
     "inputs": {**_NAMES, "type": ["array", "null"], "maxItems": MAX_INPUTS, "uniqueItems": True},
     "dynamics": {

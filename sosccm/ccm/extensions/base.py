@@ -55,6 +55,10 @@ class SynthesisExtension(ABC):
         """Validate and complete its settings; raise ``OptionError("extensions.<name>...", ...)``."""
         return dict(value)
 
+    def required(self, system: System) -> bool:
+        """Whether the system needs it (then it is switched on with default settings)."""
+        return False
+
     def extra_margin(self, program: CCMProgram) -> float | Polynomial:
         """What it adds to the margin of the form's condition (default 0)."""
         return 0.0

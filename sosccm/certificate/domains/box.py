@@ -133,7 +133,9 @@ def parse(body: Any, reader: Any, where: str) -> Box:
         pair = reader.list(box[name], bound_where)
         if len(pair) != 2:
             raise reader.error(bound_where, f"expected [lower, upper], got {len(pair)} items")
-        lo, hi = reader.exact(pair[0], bound_where), reader.exact(pair[1], bound_where)
+        # Bounds may use parameters and pi; those are rounded outward.
+        lo = reader.bound(pair[0], bound_where, "lower")
+        hi = reader.bound(pair[1], bound_where, "upper")
         if not lo < hi:
             raise reader.error(
                 bound_where, f"lower bound {pair[0]!r} is not below upper bound {pair[1]!r}"

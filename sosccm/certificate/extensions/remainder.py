@@ -1,0 +1,151 @@
+"""Extension ``remainder``: the claim holds for the true (non-polynomial) dynamics.
+
+The certificate's ``system.f`` is a polynomial model ``p`` of the true drift
+``f`` (sin, cos, exp of polynomials, pi) on the box domain. This extension
+stores the true ``f`` as expression trees and claimed bounds
+
+    |f_i - p_i| <= d_i,    |d(f_i - p_i)/dx_j| <= D_ij    on the box,
+
+a number ``D_norm >= ||D||_F`` (hence ``>= ||A - A_p||_2``), and bounds
+``g_k`` on the metric's derivatives, each proved by two SOS conditions
+
+    remainder_dW<k>_upper:  g_k I - dW/dx_k >= 0,
+    remainder_dW<k>_lower:  g_k I + dW/dx_k >= 0      on the box,
+
+so ``||dW/dx_k||_2 <= g_k``; ``W <= alpha2 I`` is the metric's own bound.
+With ``C`` the contraction matrix ``-d_f W + A W + W A' (- rho B B') + 2
+lambda W``, the true and the polynomial ones differ by
+
+    ||C_f - C_p||_2 <= sum_k d_k g_k + 2 D_norm alpha2 =: m,
+
+so the form's condition is claimed with margin ``eps + m``: then
+``T' (-C_f - eps I) T >= T' (-C_p - (eps + m) I) T >= 0`` for any T, and
+the claim holds for the true model with margin eps. A state whose ``d_k``
+is positive needs its ``g_k`` unless W does not depend on it (the verifier
+checks ``dW/dx_k = 0`` exactly then).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+from sosccm.certificate.expression import ExpressionTree, trees_from_json
+from sosccm.certificate.extensions.base import Extension, register
+from sosccm.certificate.forms import form
+from sosccm.certificate.jsonpath import as_list, number_list, number_matrix, only_keys, require
+from sosccm.certificate.numbers import format_number, parse_number
+from sosccm.errors import CertificateError
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from sosccm.certificate.model import Certificate
+
+__all__ = ["Remainder", "gradient_condition", "remainder_margin"]
+
+_KEYS = ("true_f", "fit_degree", "d", "D", "D_norm", "dW_bounds")
+
+
+def gradient_condition(k: int, side: str) -> str:
+    """Name of the condition ``g_k I -+ dW/dx_k >= 0`` (side ``"upper"`` or ``"lower"``)."""
+    return f"remainder_dW{k}_{side}"
+
+
+def remainder_margin(fields: Mapping[str, Any], alpha2: Fraction) -> Fraction:
+    """``sum_k d_k g_k + 2 D_norm alpha2``: what the remainders add to the form's margin."""
+    total = Fraction(0)
+    for dk, gk in zip(fields["d"], fields["dW_bounds"], strict=True):
+        if gk is not None:
+            total += dk * gk
+    return total + 2 * fields["D_norm"] * alpha2
+
+
+class Remainder(Extension):
+    """The true model's trees, the remainder bounds and the derivative bounds of W."""
+
+    name = "remainder"
+    forms = ("rho", "bperp", "analysis")
+
+    def read(self, data: Mapping[str, Any], cert_shape: tuple[int, int], where: str) -> dict:
+        n, _ = cert_shape
+        if not isinstance(data, Mapping):
+            raise CertificateError(f"{where}: expected an object")
+        only_keys(data, _KEYS, where)
+        trees = trees_from_json(require(data, "true_f", where), n, f"{where}.true_f", n)
+        degree = require(data, "fit_degree", where)
+        if isinstance(degree, bool) or not isinstance(degree, int) or not 0 <= degree <= 100:
+            raise CertificateError(f"{where}.fit_degree: expected an integer in 0..100")
+        d = number_list(require(data, "d", where), f"{where}.d", n)
+        D = number_matrix(require(data, "D", where), f"{where}.D", n, n)
+        D_norm = parse_number(require(data, "D_norm", where), f"{where}.D_norm")
+        raw = as_list(require(data, "dW_bounds", where), f"{where}.dW_bounds", n)
+        bounds = tuple(
+            None if v is None else parse_number(v, f"{where}.dW_bounds[{k}]")
+            for k, v in enumerate(raw)
+        )
+        for name, values in (("d", d), ("D", [v for row in D for v in row])):
+            if any(v < 0 for v in values):
+                raise CertificateError(f"{where}.{name}: bounds must be >= 0")
+        if D_norm < 0:
+            raise CertificateError(f"{where}.D_norm: must be >= 0")
+        return {
+            "true_f": trees,
+            "fit_degree": degree,
+            "d": d,
+            "D": tuple(tuple(r) for r in D),
+            "D_norm": D_norm,
+            "dW_bounds": bounds,
+        }
+
+    def write(self, fields: Mapping[str, Any]) -> dict[str, Any]:
+        trees: tuple[ExpressionTree, ...] = tuple(fields["true_f"])
+        return {
+            "true_f": [t.to_json() for t in trees],
+            "fit_degree": int(fields["fit_degree"]),
+            "d": [format_number(v) for v in fields["d"]],
+            "D": [[format_number(v) for v in row] for row in fields["D"]],
+            "D_norm": format_number(fields["D_norm"]),
+            "dW_bounds": [None if v is None else format_number(v) for v in fields["dW_bounds"]],
+        }
+
+    def conditions(self, fields: Mapping[str, Any]) -> tuple[str, ...]:
+        return tuple(
+            gradient_condition(k, side)
+            for k, g in enumerate(fields["dW_bounds"])
+            if g is not None
+            for side in ("upper", "lower")
+        )
+
+    def margin(self, condition: str, cert: Certificate) -> Fraction:
+        for k, g in enumerate(cert.extensions[self.name]["dW_bounds"]):
+            if g is not None and condition in (
+                gradient_condition(k, "upper"),
+                gradient_condition(k, "lower"),
+            ):
+                return -g
+        raise CertificateError(f"extensions.{self.name}: no condition {condition!r}")
+
+    def extra_margin(self, condition: str, cert: Certificate) -> Fraction:
+        if condition != form(cert.form).condition or cert.alpha2 is None:
+            return Fraction(0)
+        return remainder_margin(cert.extensions[self.name], cert.alpha2)
+
+    def module_constants(self, cert: Certificate) -> dict[str, Any]:
+        fields = cert.extensions[self.name]
+        return {
+            "REMAINDER_D": [float(v) for v in fields["d"]],
+            "REMAINDER_MARGIN": float(remainder_margin(fields, cert.alpha2 or Fraction(0))),
+        }
+
+    def claim_lines(self, cert: Certificate) -> list[str]:
+        fields = cert.extensions[self.name]
+        m = remainder_margin(fields, cert.alpha2 or Fraction(0))
+        return [
+            "The claims hold for the TRUE dynamics f (sin/cos/exp, see f_true): the SOS",
+            f"conditions use a polynomial fit p of degree {fields['fit_degree']} with",
+            "|f - p| <= d and |df/dx - dp/dx| <= D proved on the box, and the form's",
+            f"condition carries the extra margin sum_k d_k g_k + 2 ||D|| alpha2 = {float(m):.4g}.",
+        ]
+
+
+register(Remainder())
