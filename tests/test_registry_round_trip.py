@@ -97,6 +97,17 @@ EXTENSIONS: dict = {
         _system(Box([X1, X2], [-1, -1], [1, 1])),
         {"degree": 2, "extensions": {"explicit": {"degree": 3, "lambda": 0.5}}},
     ),
+    # A pendulum with the true sin: the remainder extension switches itself on.
+    "remainder": lambda: (
+        System(
+            [X1, X2],
+            ["u"],
+            [X2, -sp.sin(X1) - X2],
+            [[0], [1]],
+            domain=Box([X1, X2], [-1, -1], [1, 1]),
+        ),
+        {"degree": 2},
+    ),
 }
 
 

@@ -32,7 +32,7 @@ CASES = [
     ("missing_key", GOOD.replace("inputs: [u]\n", ""), "inputs"),
     ("unknown_key", GOOD + "colour: red\n", "colour"),
     ("unknown_symbol", GOOD.replace("x2: -x1 - x2", "x2: -x1 - y7"), "dynamics.x2"),
-    ("sin", GOOD.replace("x2: -x1 - x2", "x2: sin(x1)"), "dynamics.x2"),
+    ("tan", GOOD.replace("x2: -x1 - x2", "x2: tan(x1)"), "dynamics.x2"),
     ("wrong_dimensions", GOOD.replace("[[0], [1]]", "[[0], [1], [2]]"), "input_matrix"),
     ("negative_degree", GOOD.replace("degree: 0\n  rho", "degree: -1\n  rho"), "metric.degree"),
     ("empty_box", GOOD.replace("x1: [-1, 1]", "x1: [1, -1]"), "domain.box.x1"),

@@ -210,7 +210,9 @@ def system_file_number(value: Fraction) -> int | float | str:
     """A number for a system file: an int, a float when exact, else ``"p/q"``."""
     if value.denominator == 1:
         return int(value)
-    if Fraction(float(value)) == value:
+    # Files read a float as the decimal it shows, so only a float whose
+    # shortest decimal is the value itself may be written as a float.
+    if Fraction(repr(float(value))) == value:
         return float(value)
     return f"{value.numerator}/{value.denominator}"
 

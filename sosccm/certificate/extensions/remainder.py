@@ -41,7 +41,13 @@ from sosccm.errors import CertificateError
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from sosccm.certificate.model import Certificate
 
-__all__ = ["Remainder", "gradient_condition", "remainder_margin"]
+__all__ = [
+    "Remainder",
+    "derivative_source",
+    "gradient_condition",
+    "remainder_margin",
+    "tree_source",
+]
 
 _KEYS = ("true_f", "fit_degree", "d", "D", "D_norm", "dW_bounds")
 
@@ -137,6 +143,44 @@ class Remainder(Extension):
             "REMAINDER_MARGIN": float(remainder_margin(fields, cert.alpha2 or Fraction(0))),
         }
 
+    def module_source(self, cert: Certificate) -> list[str]:
+        """``f`` and ``A`` of the TRUE model in numpy (they replace the fit's)."""
+        trees = cert.extensions[self.name]["true_f"]
+        n = cert.nstates
+        drift = [tree_source(t) for t in trees]
+        jac = [[derivative_source(t, j) or "0.0" for j in range(n)] for t in trees]
+        lines = [
+            "def f(x):",
+            f'    """TRUE drift f(x) (sin, cos, exp evaluated by numpy), shape ({n},) or (N, {n}).',
+            "",
+            "    The SOS proof used a polynomial fit; extension remainder covers the",
+            "    difference, so the certified claims hold for this f.",
+            '    """',
+            "    x = _states(x)",
+            "    z = np.zeros(x.shape[:-1])",
+            "    return np.stack([",
+            *[f"        z + {e}," for e in drift],
+            "    ], axis=-1)",
+            "",
+            "",
+            "def A(x):",
+            f'    """Jacobian of the TRUE drift, shape ({n}, {n}) or (N, {n}, {n})."""',
+            "    x = _states(x)",
+            "    z = np.zeros(x.shape[:-1])",
+            "    return np.stack([",
+            *[
+                "        np.stack([" + ", ".join(f"z + {e}" for e in row) + "], axis=-1),"
+                for row in jac
+            ],
+            "    ], axis=-2)",
+            "",
+            "",
+            "# f and A are the true model's: no polynomial plan evaluates them.",
+            '_PLANS.pop("f", None)',
+            '_PLANS.pop("A", None)',
+        ]
+        return lines
+
     def claim_lines(self, cert: Certificate) -> list[str]:
         fields = cert.extensions[self.name]
         m = remainder_margin(fields, cert.alpha2 or Fraction(0))
@@ -146,6 +190,53 @@ class Remainder(Extension):
             "|f - p| <= d and |df/dx - dp/dx| <= D proved on the box, and the form's",
             f"condition carries the extra margin sum_k d_k g_k + 2 ||D|| alpha2 = {float(m):.4g}.",
         ]
+
+
+def tree_source(tree: ExpressionTree) -> str:
+    """Numpy source of a tree, in ``x[..., i]`` (for generated modules)."""
+    op = tree.op
+    if op == "const":
+        return repr(float(tree.value))
+    if op == "pi":
+        return "np.pi"
+    if op == "var":
+        return f"x[..., {tree.index}]"
+    if op in ("add", "mul"):
+        joiner = " + " if op == "add" else " * "
+        return "(" + joiner.join(tree_source(a) for a in tree.args) + ")"
+    if op == "pow":
+        return f"({tree_source(tree.args[0])} ** {tree.exponent})"
+    return f"np.{op}({tree_source(tree.args[0])})"
+
+
+def derivative_source(tree: ExpressionTree, j: int) -> str | None:
+    """Numpy source of ``d tree / d x_j`` (None: identically zero by structure)."""
+    op = tree.op
+    if op in ("const", "pi"):
+        return None
+    if op == "var":
+        return "1.0" if tree.index == j else None
+    if op == "add":
+        terms = [t for t in (derivative_source(a, j) for a in tree.args) if t is not None]
+        return "(" + " + ".join(terms) + ")" if terms else None
+    if op == "mul":
+        terms = []
+        for k, a in enumerate(tree.args):
+            da = derivative_source(a, j)
+            if da is not None:
+                others = [tree_source(b) for i, b in enumerate(tree.args) if i != k]
+                terms.append(" * ".join([da, *others]))
+        return "(" + " + ".join(terms) + ")" if terms else None
+    inner = tree.args[0]
+    da = derivative_source(inner, j)
+    if da is None:
+        return None
+    a = tree_source(inner)
+    if op == "pow":
+        e = tree.exponent
+        return f"({e} * {a} ** {e - 1} * {da})" if e > 0 else None
+    outer = {"sin": f"np.cos({a})", "cos": f"(-np.sin({a}))", "exp": f"np.exp({a})"}[op]
+    return f"({outer} * {da})"
 
 
 register(Remainder())
