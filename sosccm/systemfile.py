@@ -701,11 +701,7 @@ class _Parser:
         try:
             parsed = parse_polynomial(value, states, where, parameters=self.parameters)
         except ExpressionError as exc:
-            problem = exc.problem
-            if problem.startswith("function call not allowed") or "'pi'" in problem:
-                problem += " (only dynamics may use sin, cos, exp and pi; B(x), Bw(x) and "
-                problem += "domain generators must be polynomial)"
-            raise self.error(exc.where, problem) from None
+            raise self.error(exc.where, exc.problem) from None
         self.terms += parsed.terms
         if self.terms > MAX_TOTAL_TERMS:
             raise self.error(
@@ -887,22 +883,20 @@ class _Parser:
         self, value: object, where: str, states: Mapping[str, sympy.Symbol], inputs: Sequence[str]
     ) -> sympy.Expr:
         """One component of f: a polynomial, or sin, cos, exp of polynomials and pi."""
-        symbols = {**states, **{u: sympy.Symbol(u) for u in inputs}}
+        # Inputs are known symbols only where the text names one: then a
+        # function of an input is refused by name (sin(u)), and any other
+        # use of it below; otherwise an unknown name lists the states.
+        named = [u for u in inputs if isinstance(value, str) and re.search(rf"\b{u}\b", value)]
+        symbols = {**states, **{u: sympy.Symbol(u) for u in named}}
         try:
             parsed = parse_analytic_expression(
-                value, symbols, where, parameters=self.parameters, polynomial_in=tuple(inputs)
+                value, symbols, where, parameters=self.parameters, polynomial_in=tuple(named)
             )
         except ExpressionError as exc:
             raise self.error(exc.where, exc.problem) from None
-        if parsed.is_polynomial:
+        if parsed.is_polynomial or named:
+            # The polynomial path: its term limits, and its refusal of inputs.
             return self.expression(value, where, states, inputs)
-        used = sorted(str(s) for s in parsed.expr.free_symbols if str(s) in inputs)
-        if used:
-            raise self.error(
-                where,
-                f"input {used[0]!r} may not appear here: the system is x' = f(x) + B(x) u, so "
-                "f, B and the domain depend on the states only",
-            )
         return parsed.expr
 
     def dynamics(

@@ -89,9 +89,9 @@ CASES = [
         "unknown key; allowed keys: x1, x2, x3",
     ),
     (
-        with_("dynamics.x2", "sin(x1)"),
+        with_("dynamics.x2", "tan(x1)"),
         "dynamics.x2",
-        "function call not allowed in a polynomial: sin(x1)",
+        "function 'tan' is not supported (allowed: cos, exp, sin): tan(x1)",
     ),
     (
         with_("dynamics.x2", "x1**0.5"),
@@ -375,7 +375,8 @@ input_matrix: [[0], [0], [1]]
         load_system_file(write(tmp_path, text))
     assert info.value.where == "dynamics.x2"
     assert info.value.problem.startswith(
-        "function call not allowed in a polynomial: __import__('os').system('echo hacked"
+        "attribute call not allowed (allowed functions: cos, exp, sin): "
+        "__import__('os').system('echo hacked"
     )
     assert not marker.exists()
 

@@ -99,7 +99,7 @@ BAD = [
     ),
     ("bound_not_constant", ("[-pi/3, pi/3]", "[-pi/3, w]"), "domain.box.th", "w"),
     ("bound_function", ("[-pi/3, pi/3]", "[-pi/3, sin(1)]"), "domain.box.th", "sin"),
-    ("B_non_polynomial", ("[[0], [1]]", "[[0], [cos(th)]]"), "input_matrix", "polynomial"),
+    ("B_non_polynomial", ("[[0], [1]]", "[[0], [cos(th)]]"), "input_matrix", "cos(th)"),
     ("fit_degree", ("name: pend_true", "name: pend_true\nfit_degree: 0"), "fit_degree", "1..12"),
 ]
 
