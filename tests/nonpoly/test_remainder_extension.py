@@ -157,3 +157,27 @@ def test_coarse_fit_without_margin_is_rejected_for_the_true_model(tmp_path):
     path = tmp_path / "no_margin.cert.json"
     save_certificate(cert, path)
     assert main(["verify", str(path)]) == 1
+
+
+def test_pendulum_true_example_through_synth(tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    from sosccm.certificate import load_certificate
+    from sosccm.codegen import load_metric_module
+
+    example = Path(__file__).parents[2] / "examples" / "systems" / "pendulum_true.yaml"
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert main(["synth", str(example), "-o", str(out), "--quiet"]) == 0
+    cert = load_certificate(out / "pendulum_true.cert.json")
+    fields = cert.extensions["remainder"]
+    assert fields["d"] == (0, Fraction(101, 250000)) and fields["fit_degree"] == 8
+    assert main(["verify", str(out / "pendulum_true.cert.json")]) == 0
+    module = load_metric_module(out / "pendulum_true_metric.py")
+    assert module.VERIFIED is True
+    # The module's f and A are the true pendulum's, not the fit's.
+    x = np.array([[2.4, 0.3], [-1.0, 2.0]])
+    f_true = np.stack([x[:, 1], 9.81 * np.sin(x[:, 0]) - 0.1 * x[:, 1]], axis=1)
+    assert np.allclose(module.f(x), f_true, rtol=0, atol=1e-14)
+    assert np.allclose(module.A(x)[:, 1, 0], 9.81 * np.cos(x[:, 0]), rtol=0, atol=1e-14)
+    assert "run failed" not in (out / "pendulum_true_report.md").read_text()
