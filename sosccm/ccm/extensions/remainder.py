@@ -9,8 +9,10 @@ on the box, the true contraction matrix differs from the polynomial one by
 New decision scalars ``g_k`` (one per state with ``d_k > 0`` that W depends
 on) with the SOS conditions ``g_k I -+ dW/dx_k >= 0`` on the box bound the
 first terms; the metric's own ``W <= alpha2 I`` bounds the last, with
-``||D||_2 <= ||D||_F <= D_norm`` (a rational). The form's condition gets the
-margin ``eps + sum_k d_k g_k + 2 D_norm alpha2``, affine in the unknowns.
+``||D_S||_2 <= ||D_S||_F <= D_norm`` (a rational; ``D_S``: the rows of D
+in which the form's congruence T is non-zero, see the certificate side).
+The form's condition gets the margin ``eps + sum_k d_k g_k + 2 D_norm
+alpha2``, affine in the unknowns.
 In scaled coordinates (``W_z = H^-1 W_x H^-1``, ``x = c + H z``) the
 conditions are ``g_k H^-2 -+ (1/h_k) dW_z/dz_k >= 0``.
 """
@@ -24,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...certificate.extensions.remainder import gradient_condition
+from ...certificate.extensions.remainder import congruence_rows, gradient_condition
 from ...errors import ArgumentError, OptionError
 from .base import SynthesisExtension, register
 
@@ -87,7 +89,10 @@ class RemainderSynthesis(SynthesisExtension):
             if model.d[k] > 0 and state in depends:
                 gradients[k] = program.program.new_scalar(f"remainder_g{k}")
                 margin = margin + gradients[k] * float(model.d[k])
-        D_norm = frobenius_bound(model.D)
+        # Only the rows of D in which the certificate's T is non-zero count
+        # (certificate side, extensions/remainder.py).
+        rows = congruence_rows(program.form.certificate_congruence(program))
+        D_norm = frobenius_bound(tuple(model.D[i] for i in rows))
         program.extension_vars[self.name] = {"gradients": gradients, "D_norm": D_norm}
         return margin + program.alpha2 * (2.0 * float(D_norm))
 

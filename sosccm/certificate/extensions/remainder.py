@@ -6,7 +6,10 @@ stores the true ``f`` as expression trees and claimed bounds
 
     |f_i - p_i| <= d_i,    |d(f_i - p_i)/dx_j| <= D_ij    on the box,
 
-a number ``D_norm >= ||D||_F`` (hence ``>= ||A - A_p||_2``), and bounds
+a number ``D_norm >= ||D_S||_F``, where ``D_S`` keeps the rows of ``D`` in
+``S``, the rows in which the congruence T of the form's condition has a
+non-zero entry (all rows for T = H^-1; the unactuated rows for B-perp with
+``T = [I; 0]``), and bounds
 ``g_k`` on the metric's derivatives, each proved by two SOS conditions
 
     remainder_dW<k>_upper:  g_k I - dW/dx_k >= 0,
@@ -18,8 +21,12 @@ lambda W``, the true and the polynomial ones differ by
 
     ||C_f - C_p||_2 <= sum_k d_k g_k + 2 D_norm alpha2 =: m,
 
-so the form's condition is claimed with margin ``eps + m``: then
-``T' (-C_f - eps I) T >= T' (-C_p - (eps + m) I) T >= 0`` for any T, and
+in the directions ``v = T y`` that the claim sees: ``|v' (sum_k e_k dW/dx_k) v|
+<= sum_k d_k g_k |v|^2`` and, since ``v`` lies in the span of the
+coordinate vectors of ``S``, ``v' (E W + W E') v = 2 (E' P_S v)' W v <= 2
+||P_S E||_2 alpha2 |v|^2 <= 2 ||D_S||_F alpha2 |v|^2`` (``E = A - A_p``,
+``|E| <= D`` entrywise). So the form's condition is claimed with margin
+``eps + m``, and ``T' (-C_f - eps I) T >= T' (-C_p - (eps + m) I) T >= 0``:
 the claim holds for the true model with margin eps. A state whose ``d_k``
 is positive needs its ``g_k`` unless W does not depend on it (the verifier
 checks ``dW/dx_k = 0`` exactly then).
@@ -43,6 +50,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 __all__ = [
     "Remainder",
+    "congruence_rows",
     "derivative_source",
     "gradient_condition",
     "remainder_margin",
@@ -55,6 +63,11 @@ _KEYS = ("true_f", "fit_degree", "d", "D", "D_norm", "dW_bounds")
 def gradient_condition(k: int, side: str) -> str:
     """Name of the condition ``g_k I -+ dW/dx_k >= 0`` (side ``"upper"`` or ``"lower"``)."""
     return f"remainder_dW{k}_{side}"
+
+
+def congruence_rows(T) -> tuple[int, ...]:
+    """The rows in which the congruence T has a non-zero entry (the set S above)."""
+    return tuple(i for i, row in enumerate(T) if any(v != 0 for v in row))
 
 
 def remainder_margin(fields: Mapping[str, Any], alpha2: Fraction) -> Fraction:

@@ -20,7 +20,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from sosccm.certificate.extensions.remainder import gradient_condition
+from sosccm.certificate.extensions.remainder import congruence_rows, gradient_condition
 from sosccm.certificate.forms import form
 from sosccm.certificate.model import Certificate
 from sosccm.exact.poly import Poly, diff, is_zero, scale
@@ -72,14 +72,18 @@ class RemainderVerifier(ExactExtension):
                 f"{report.message} ({report.seconds:.2f} s, re-derived from the true f)",
             )
         )
-        squares = sum((v * v for row in fields["D"] for v in row), Fraction(0))
+        condition = form(cert.form).condition
+        T = next((c.congruence for c in cert.constraints if c.condition == condition), None)
+        rows = range(cert.nstates) if T is None else congruence_rows(T)
+        squares = sum((v * v for i in rows for v in fields["D"][i]), Fraction(0))
         norm_ok = fields["D_norm"] ** 2 >= squares
         out.append(
             CheckResult(
                 "remainder.D_norm",
                 norm_ok,
                 f"D_norm^2 = {float(fields['D_norm'] ** 2):.4g} "
-                f"{'>=' if norm_ok else '<'} ||D||_F^2 = {float(squares):.4g}",
+                f"{'>=' if norm_ok else '<'} ||D_S||_F^2 = {float(squares):.4g} "
+                f"(rows S = {list(rows)} of the form's congruence)",
             )
         )
         W = exact_matrix(cert.W)
