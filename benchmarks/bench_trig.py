@@ -37,8 +37,8 @@ ROBUSTMP = {"pvtol": (0.83, 132.8)}
 
 def run_case(name: str, overrides: dict) -> dict:
     """One synthesis of an example, with its timings and sizes (in this process)."""
-    from sosccm.certificate.extensions.remainder import remainder_margin
     from sosccm.ccm import synthesize
+    from sosccm.certificate.extensions.remainder import remainder_margin
     from sosccm.systemfile import load_system_file
     from sosccm.verify.remainder import check_remainders
 
