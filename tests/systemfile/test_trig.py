@@ -122,3 +122,29 @@ def test_bad_trig_file(change, key, needle, tmp_path, monkeypatch, capsys):
     assert status == 2 and len(err) == 1, err
     assert f"{path}: {info.value.where}: " in err[0], err
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+
+
+def test_pvtol_example_model():
+    from pathlib import Path
+
+    from sosccm.ccm.extensions.remainder import frobenius_bound
+    from sosccm.ccm.program import CCMProgram
+    from sosccm.systemfile import load_system_file
+
+    path = Path(__file__).parents[2] / "examples" / "systems" / "pvtol.yaml"
+    spec = load_system_file(path)
+    assert spec.options.form == "bperp" and spec.options.depends_on == ("phi", "vx")
+    # B = [[0,0]]*4 + [[1/m, 1/m], [len/J, -len/J]] exactly, from the parameters.
+    assert spec.B[4, 0] == sympy.Rational(1000, 486) and spec.B[5, 1] == -sympy.Rational(
+        250000, 383
+    )
+    system = spec.to_system()
+    model = system.model
+    assert model.degree == spec.fit_degree
+    # x, z, vx, vz rows have remainders; phi and phidot are exact.
+    assert [float(v) > 0 for v in model.d] == [True, True, False, True, True, False]
+    # The B-perp congruence spans x, z, phi, vx: the vz row of D does not count.
+    program = CCMProgram(system, spec.options)
+    D_norm = program.extension_data["remainder"]["D_norm"]
+    assert D_norm == frobenius_bound(model.D[:4]) < frobenius_bound(model.D)
+    assert set(program.extension_data["remainder"]["gradients"]) == {3}  # vx only
