@@ -1,7 +1,8 @@
 """Benchmark of synthesis with proofs for TRUE trigonometric models (issue 14).
 
-For each shipped example with sin/cos dynamics (``pendulum_true``,
-``pvtol``; optional overrides ``key=value`` of the metric options), in a
+For each system file with sin/cos dynamics (``examples/systems/
+pendulum_true.yaml``, ``benchmarks/pvtol_true.yaml``; optional overrides
+``key=value`` of the metric options), in a
 forked child process so that its peak resident memory is its own:
 
 * remainder: fitting and enclosing ``d``, ``D`` (``System.model.seconds``);
@@ -14,7 +15,7 @@ forked child process so that its peak resident memory is its own:
   margin ``sum_k d_k g_k + 2 D_norm alpha2`` the form's condition carried.
 
 Medians over repeats. Run ``python benchmarks/bench_trig.py [--repeats N]
-[--only pendulum_true,pvtol] [--set pvtol:lam=0.5 ...]``.
+[--only pendulum_true,pvtol_true] [--set pvtol_true:lam=0.4 ...]``.
 """
 
 from __future__ import annotations
@@ -29,10 +30,14 @@ from pathlib import Path
 
 __all__ = ["CASES", "main", "run_case"]
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "systems"
-# name -> metric option overrides of the shipped file
-CASES: dict[str, dict] = {"pendulum_true": {}, "pvtol": {}}
-ROBUSTMP = {"pvtol": (0.83, 132.8)}
+ROOT = Path(__file__).resolve().parents[1]
+# name -> (system file, metric option overrides)
+FILES = {
+    "pendulum_true": ROOT / "examples" / "systems" / "pendulum_true.yaml",
+    "pvtol_true": ROOT / "benchmarks" / "pvtol_true.yaml",
+}
+CASES: dict[str, dict] = {"pendulum_true": {}, "pvtol_true": {}}
+ROBUSTMP = {"pvtol_true": (0.83, 132.8)}
 
 
 def run_case(name: str, overrides: dict) -> dict:
@@ -42,7 +47,7 @@ def run_case(name: str, overrides: dict) -> dict:
     from sosccm.systemfile import load_system_file
     from sosccm.verify.remainder import check_remainders
 
-    spec = load_system_file(EXAMPLES / f"{name}.yaml")
+    spec = load_system_file(FILES[name])
     start = time.perf_counter()
     system = spec.to_system()
     remainder = system.model.seconds

@@ -131,7 +131,7 @@ def test_pvtol_example_model():
     from sosccm.ccm.program import CCMProgram
     from sosccm.systemfile import load_system_file
 
-    path = Path(__file__).parents[2] / "examples" / "systems" / "pvtol.yaml"
+    path = Path(__file__).parents[2] / "benchmarks" / "pvtol_true.yaml"
     spec = load_system_file(path)
     assert spec.options.form == "bperp" and spec.options.depends_on == ("phi", "vx")
     # B = [[0,0]]*4 + [[1/m, 1/m], [len/J, -len/J]] exactly, from the parameters.

@@ -9,7 +9,7 @@
 # the condition a matching margin (extension remainder), so a proof holds
 # for the true model. x and z enter neither f nor W; the box bounds them
 # only because the remainder enclosures need a box.
-name: pvtol
+name: pvtol_true
 states: [x, z, phi, vx, vz, phidot]
 inputs: [u1, u2]
 parameters: {m: 0.486, J: 0.00383, len: 0.25, g: 9.81}
