@@ -102,7 +102,11 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
     "dynamics": {
         "type": "object",
         "description": "one expression per state: x_i' = f_i(x)",
-        "additionalProperties": _EXPRESSION,
+        "additionalProperties": {
+            "type": ["string", "number"],
+            "description": "a polynomial in the states, or (on a box domain) with sin, cos, exp "
+            "of polynomials and pi",
+        },
     },
     "input_matrix": {
         **_matrix(_EXPRESSION, "B(x): one row per state, one column per input"),
