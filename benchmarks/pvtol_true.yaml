@@ -8,7 +8,9 @@
 # cos without remainder bounds; here the fits carry rigorous remainders and
 # the condition a matching margin (extension remainder), so a proof holds
 # for the true model. x and z enter neither f nor W; the box bounds them
-# only because the remainder enclosures need a box.
+# only because the remainder enclosures need a box. Not proved yet at these
+# settings (Clarabel: NumericalError, as for the polynomial stand-in
+# pvtol_poly.yaml); see benchmarks/README.md.
 name: pvtol_true
 states: [x, z, phi, vx, vz, phidot]
 inputs: [u1, u2]
