@@ -145,6 +145,6 @@ def test_pvtol_example_model():
     assert [float(v) > 0 for v in model.d] == [True, True, False, True, True, False]
     # The B-perp congruence spans x, z, phi, vx: the vz row of D does not count.
     program = CCMProgram(system, spec.options)
-    D_norm = program.extension_data["remainder"]["D_norm"]
+    D_norm = program.extension_vars["remainder"]["D_norm"]
     assert D_norm == frobenius_bound(model.D[:4]) < frobenius_bound(model.D)
-    assert set(program.extension_data["remainder"]["gradients"]) == {3}  # vx only
+    assert set(program.extension_vars["remainder"]["gradients"]) == {3}  # vx only
