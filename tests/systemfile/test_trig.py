@@ -135,9 +135,7 @@ def test_pvtol_example_model():
     spec = load_system_file(path)
     assert spec.options.form == "bperp" and spec.options.depends_on == ("phi", "vx")
     # B = [[0,0]]*4 + [[1/m, 1/m], [len/J, -len/J]] exactly, from the parameters.
-    assert spec.B[4, 0] == sympy.Rational(1000, 486) and spec.B[5, 1] == -sympy.Rational(
-        25000, 383
-    )
+    assert spec.B[4, 0] == sympy.Rational(1000, 486) and spec.B[5, 1] == -sympy.Rational(25000, 383)
     system = spec.to_system()
     model = system.model
     assert model.degree == spec.fit_degree
