@@ -7,8 +7,9 @@ import json
 import pytest
 from cli_helpers import EXAMPLES, run_cli
 
-# Seconds on a laptop; the heavy ones run only with -m slow.
-HEAVY: set[str] = {"tube_mpc"}
+# Seconds on a laptop; the heavy ones (30 s and more) run only with -m slow.
+# van_der_pol_cycle is also proved by tests/ccm/test_van_der_pol_cycle.py (slow).
+HEAVY: set[str] = {"tube_mpc", "van_der_pol_cycle"}
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
 
 
