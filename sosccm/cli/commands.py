@@ -12,6 +12,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -186,12 +187,26 @@ def _human(summary: dict[str, Any]) -> str:
 
 
 def _head(path: str, size: int = 4096) -> str:
-    """The first `size` bytes of a file as text ("" if it cannot be read)."""
+    """The first `size` bytes of a regular file as text ("" otherwise).
+
+    Only for the hint of a refusal: a FIFO, a device or a directory is never
+    opened (opening a FIFO blocks until a writer appears), and the file is
+    opened without following a FIFO swapped in after the check.
+    """
     try:
-        with open(path, "rb") as stream:
-            return stream.read(size).decode("utf-8", errors="replace")
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return ""
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError:
         return ""
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return ""
+        return os.read(fd, size).decode("utf-8", errors="replace")
+    except OSError:
+        return ""
+    finally:
+        os.close(fd)
 
 
 def looks_like_certificate(path: str) -> bool:
