@@ -21,11 +21,18 @@ from ._io import Progress, solver_iterations
 from .batch import add_batch_parsers
 from .commands import UsageError, export, simulate, synth, verify
 from .explicit import add_explicit_parser
-from .schema import schema
 
 __all__ = ["main", "build_parser", "Progress", "solver_iterations"]
 
 EXIT_OK, EXIT_NEGATIVE, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def _schema(args, progress) -> int:
+    """``sosccm schema``, imported on use: the schema module loads every registry
+    (sympy and the solvers), which the other commands should not pay for at start-up."""
+    from .schema import schema
+
+    return schema(args, progress)
 
 
 def _common(parser: argparse.ArgumentParser, default) -> None:
@@ -204,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the JSON Schema (draft 2020-12) of a system file, generated from "
         "the validator, for editor completion (docs/system-file.md).",
     )
-    p.set_defaults(handler=schema)
+    p.set_defaults(handler=_schema)
     add_batch_parsers(sub, lambda p: _common(p, argparse.SUPPRESS))
     add_explicit_parser(sub, lambda p: _common(p, argparse.SUPPRESS))
     return parser
