@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
 import sys
 import threading
 import time
 from collections.abc import Iterator
-from typing import TextIO
+from typing import Any, TextIO
 
-__all__ = ["Progress", "stdout_to_stderr", "solver_iterations", "CLARABEL_ITERATION"]
+__all__ = ["Progress", "emit", "stdout_to_stderr", "solver_iterations", "CLARABEL_ITERATION"]
 
 #: An iteration line of Clarabel's verbose log: iteration, primal and dual
 #: cost, gap, primal and dual residual (then k/t, mu, step).
@@ -204,3 +205,19 @@ def solver_iterations(progress: Progress) -> Iterator[None]:
         os.dup2(saved, 1)  # closes the pipe's last write end: the reader ends
         os.close(saved)
         thread.join(timeout=5.0)
+
+
+def emit(args: Any, summary: dict[str, Any], text: str, progress: Progress | None = None) -> None:
+    """Print a command's summary: ``--json`` on stdout (the text then on stderr), else the text.
+
+    ``--quiet`` drops the text; a live progress line is ended first.
+    """
+    if progress is not None:
+        progress.close()  # the live line ends before the summary starts
+    if args.json:
+        json.dump(summary, sys.stdout, indent=1, default=str)
+        sys.stdout.write("\n")
+        if not args.quiet:
+            print(text, file=sys.stderr)
+    elif not args.quiet:
+        print(text)

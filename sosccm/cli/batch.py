@@ -12,10 +12,10 @@ bad input or an unreachable scheduler (nothing written).
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from collections.abc import Callable
 from typing import Any
+
+from . import _io
 
 __all__ = ["add_batch_parsers", "montecarlo", "sweep"]
 
@@ -89,16 +89,9 @@ def add_batch_parsers(sub: Any, common: Callable[[argparse.ArgumentParser], None
 
 
 def _emit(args: argparse.Namespace, summary: dict[str, Any], text: str) -> None:
-    # --json keeps stdout machine-readable; the text then goes to stderr.
     from sosccm.sweep.tables import plain
 
-    if args.json:
-        json.dump(plain(summary), sys.stdout, indent=1)
-        sys.stdout.write("\n")
-        if not args.quiet:
-            print(text, file=sys.stderr)
-    elif not args.quiet:
-        print(text)
+    _io.emit(args, plain(summary), text)
 
 
 def sweep(args: argparse.Namespace, progress: Any) -> int:

@@ -8,7 +8,6 @@ and printed by :func:`sosccm.cli.main` as one line.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -30,19 +29,6 @@ __all__ = ["UsageError", "synth", "verify", "simulate", "export"]
 
 class UsageError(Exception):
     """Bad input the user can fix: printed as one line, exit status 2."""
-
-
-def _emit(args, summary: dict[str, Any], text: str, progress: _io.Progress | None = None) -> None:
-    # --json keeps stdout machine-readable; the text then goes to stderr.
-    if progress is not None:
-        progress.close()  # the live line ends before the summary starts
-    if args.json:
-        json.dump(summary, sys.stdout, indent=1, default=str)
-        sys.stdout.write("\n")
-        if not args.quiet:
-            print(text, file=sys.stderr)
-    elif not args.quiet:
-        print(text)
 
 
 def _prepare_outdir(path: str) -> Path:
@@ -275,7 +261,7 @@ def synth(args, progress: _io.Progress) -> int:
             " (no files written; pass --unverified to write them labelled unverified)"
         )
     summary["times"] = dict(summary["times"], command=time.perf_counter() - start)
-    _emit(args, summary, _human(summary), progress)
+    _io.emit(args, summary, _human(summary), progress)
     return 0 if summary["verified"] else 1
 
 
@@ -319,7 +305,7 @@ def verify(args, progress: _io.Progress) -> int:
     if module is not None:
         progress.close()
         return _verify_module(args, doc, report, summary)
-    _emit(args, summary, report.summary(), progress)
+    _io.emit(args, summary, report.summary(), progress)
     return 0 if report.proved else 1
 
 
@@ -366,7 +352,7 @@ def _verify_module(args, doc, report, summary: dict[str, Any]) -> int:
             f"{args.module}: MATCHES the proved certificate, but was generated without the "
             "proof (VERIFIED = False); regenerate it to label it verified"
         )
-    _emit(args, summary, report.summary() + "\n" + verdict)
+    _io.emit(args, summary, report.summary() + "\n" + verdict)
     return 0 if report.proved and match.matches else 1
 
 
@@ -458,7 +444,7 @@ def simulate(args, progress: _io.Progress) -> int:
         lines += [f"    fallback ({k}x): {reason}" for reason, k in r["fallback_reasons"].items()]
     lines += [f"  FAILED {line}" for line in failures]
     lines.append(f"  wrote plot: {out}")
-    _emit(args, summary, "\n".join(lines), progress)
+    _io.emit(args, summary, "\n".join(lines), progress)
     if not args.quiet:
         for k, r in enumerate(runs, 1):
             if r["outside_domain_steps"] or r["fallbacks"]:
@@ -523,7 +509,7 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
     lines += [f"  FAILED {line}" for line in failures]
     if checks:
         lines.append(f"  wrote plot: {out}")
-    _emit(args, summary, "\n".join(lines), progress)
+    _io.emit(args, summary, "\n".join(lines), progress)
     return 0 if all(r["inside"] for r in runs) and not failures else 1
 
 
@@ -608,7 +594,7 @@ def export(args, progress: _io.Progress) -> int:
         text = (
             report.summary() + "\nnot proved: nothing exported (pass --unverified to export anyway)"
         )
-        _emit(args, summary, text, progress)
+        _io.emit(args, summary, text, progress)
         return 1
     try:
         source = generate_metric_module(cert, report)  # refuses hostile values before any write
@@ -639,5 +625,5 @@ def export(args, progress: _io.Progress) -> int:
         + [f"  wrote {k}: {v}" for k, v in summary["files"].items()]
         + [f"  use: from sosccm_runtime import CCMController; import {module.stem}"]
     )
-    _emit(args, summary, text, progress)
+    _io.emit(args, summary, text, progress)
     return 0 if report.proved else 1

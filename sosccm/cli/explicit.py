@@ -12,8 +12,6 @@ stage-1 certificate stays valid); 2 bad input.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -122,11 +120,5 @@ def explicit(args: argparse.Namespace, progress: _io.Progress) -> int:
         + [f"  {result.message}"]
         + [f"  wrote {k}: {v}" for k, v in summary["files"].items()]
     )
-    if args.json:
-        json.dump(summary, sys.stdout, indent=1, default=str)
-        sys.stdout.write("\n")
-        if not args.quiet:
-            print(text, file=sys.stderr)
-    elif not args.quiet:
-        print(text)
+    _io.emit(args, summary, text, progress)
     return 0 if result.verified else 1
