@@ -29,6 +29,11 @@ def _document(result) -> dict:
 def _systems() -> dict[str, tuple[System, dict]]:
     box = Box([X1, X2], [-1, -1], [1, 1])
     cubic = [-X1 + X2, -(X1**3) - X2]
+    r2 = X1**2 + X2**2
+    inner, outer = sp.Rational(16, 25), sp.Rational(36, 25)
+    annulus = SemialgebraicSet(
+        [X1, X2], [r2 - inner, outer - r2], center=[0, 0], halfwidth=[1.2, 1.2]
+    )
     return {
         "rho_global": (
             System([X1, X2], ["u"], [X2, 0], [[0], [1]], name="di"),
@@ -74,6 +79,48 @@ def _systems() -> dict[str, tuple[System, dict]]:
             ),
             {"degree": 2, "rho_degree": 2, "objective": "feasibility"},
         ),
+        # One certificate per extension, so every extension's fields are fuzzed,
+        # bound into the hash and checked by the module's integrity test.
+        "tube": (
+            System(
+                [X1, X2], ["u"], cubic, [[0], [1]], Bw=[[0], [1]], domain=box, name="cubic_tube"
+            ),
+            {"degree": 2, "extensions": {"tube": {}}},
+        ),
+        "explicit": (
+            System([X1, X2], ["u"], cubic, [[0], [1]], domain=box, name="cubic_explicit"),
+            {"degree": 2, "extensions": {"explicit": {"degree": 3, "lambda": 0.5}}},
+        ),
+        "remainder": (
+            System(
+                [X1, X2],
+                ["u"],
+                [X2, sp.sin(X1) - X2 / 10],
+                [[0], [1]],
+                domain=box,
+                fit_degree=4,
+                name="pendulum_true",
+            ),
+            {"degree": 2, "rho_degree": 2},
+        ),
+        "transverse": (
+            System(
+                [X1, X2],
+                [],
+                [X1 - X2 - X1 * r2, X1 + X2 - X2 * r2],
+                [],
+                domain=annulus,
+                name="hopf",
+            ),
+            {
+                "form": "transverse",
+                "degree": 0,
+                "rho_degree": 0,
+                "lam": 0.1,
+                "multiplier_degree": 4,
+                "extensions": {"invariant": {"V": r2, "inner": inner, "outer": outer}},
+            },
+        ),
     }
 
 
@@ -82,7 +129,7 @@ def certificate_documents() -> dict[str, dict]:
     """JSON documents of proved certificates, one per certificate kind."""
     out = {}
     for kind, (system, options) in _systems().items():
-        out[kind] = _document(synthesize(system, lam=0.5, **options))
+        out[kind] = _document(synthesize(system, **{"lam": 0.5, **options}))
     return out
 
 

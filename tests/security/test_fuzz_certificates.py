@@ -42,7 +42,18 @@ from sosccm.cli import main
 from sosccm.verify.conditions import condition_matrices
 
 CASE_LIMIT = 10.0  # seconds
-KINDS = ["rho_global", "rho_box", "bperp_box", "guaranteed_cost", "analysis_ball", "semialgebraic"]
+KINDS = [
+    "rho_global",
+    "rho_box",
+    "bperp_box",
+    "guaranteed_cost",
+    "analysis_ball",
+    "semialgebraic",
+    "tube",
+    "explicit",
+    "remainder",
+    "transverse",
+]
 SAMPLES = 300
 # Top-level keys that hold the claim or the model it is about.
 CLAIM_KEYS = ("system", "domain", "metric", "extensions")
