@@ -68,13 +68,23 @@ def infeasible_advice(system: System, options: CCMOptions) -> str:
     return GENERIC
 
 
-def gain_warnings(alpha1: float, alpha2: float | None, rho_max: float | None) -> list[str]:
-    """Warnings for a proved metric whose condition number or multiplier is huge."""
+def gain_warnings(
+    alpha1: float, alpha2: float | None, rho_max: float | None, *, controlled: bool = True
+) -> list[str]:
+    """Warnings for a proved metric whose condition number or multiplier is huge.
+
+    ``controlled`` is False for a system without inputs (analysis, transverse
+    contraction): there are no gains, only the convergence bound's factor.
+    """
     out = []
     if alpha2 is not None and alpha2 / alpha1 > LARGE_CONDITION:
+        what = (
+            "the tracking bound sqrt(alpha2/alpha1)|e0| is loose and the gains are large"
+            if controlled
+            else "Euclidean distances in the convergence bound grow by up to sqrt(alpha2/alpha1)"
+        )
         out.append(
-            f"condition number alpha2/alpha1 = {alpha2 / alpha1:.3g}: the tracking bound "
-            "sqrt(alpha2/alpha1)|e0| is loose and the gains are large; set max_condition"
+            f"condition number alpha2/alpha1 = {alpha2 / alpha1:.3g}: {what}; set max_condition"
         )
     if rho_max is not None and rho_max > LARGE_RHO:
         out.append(

@@ -445,7 +445,9 @@ def _outcome(ccm: CCMProgram, sol: SOSSolution, times: dict, candidate: bool = F
         result.alpha1 = sol[ccm.alpha1]
     if ccm.form.rate_direction(ccm) is None:
         result.lam = 0.0  # a form without a rate (guaranteed cost) claims none
-    result.warnings = gain_warnings(result.alpha1, result.alpha2, _rho_max(ccm, result))
+    result.warnings = gain_warnings(
+        result.alpha1, result.alpha2, _rho_max(ccm, result), controlled=ccm.system.ninputs > 0
+    )
     if not opts.verify:
         result.certificate = build_certificate(ccm, sol, result)
         result.message = "solved; verification was skipped, so this metric is NOT proved"

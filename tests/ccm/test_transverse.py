@@ -116,3 +116,14 @@ def test_transverse_needs_an_autonomous_system():
     system = System([X, Y], ["u"], [Y, -X], [[0], [1]], domain=_hopf().domain, name="forced")
     with pytest.raises(OptionError, match="autonomous"):
         synthesize(system, form="transverse", degree=0)
+
+
+def test_no_input_system_gets_no_gain_warning():
+    from sosccm.ccm.advice import gain_warnings
+
+    # Without inputs there is no controller: the warning names the
+    # convergence bound's factor, not gains.
+    (controlled,) = gain_warnings(1.0, 2.9e5, None)
+    (autonomous,) = gain_warnings(1.0, 2.9e5, None, controlled=False)
+    assert "gains are large" in controlled and "2.9e+05" in controlled
+    assert "gain" not in autonomous and "sqrt(alpha2/alpha1)" in autonomous
