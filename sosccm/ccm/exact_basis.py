@@ -33,6 +33,7 @@ __all__ = [
     "Layout",
     "MetricBasis",
     "fixpoint",
+    "killing_rows",
     "rational_null_space",
     "rational_null_space_of_matrix",
     "structural_rows",
@@ -384,21 +385,36 @@ def with_rho_corner(W: PolyMatrix, rho: Polynomial | None) -> PolyMatrix:
     return PolyMatrix(raw, W.variables)
 
 
-def structural_rows(system, W: PolyMatrix, rho, congruence: np.ndarray, structural: bool) -> list:
-    """Exact rows of ``dW/dx B = 0`` (unless structural) and of odd top degrees.
+def killing_rows(system, W: PolyMatrix) -> list[dict[int, Fraction]]:
+    """Exact rows of ``dW/dx B = 0`` on every entry of the symbolic ``W``.
+
+    One row per term of each upper entry of the Killing residuals
+    ``d_{b_j} W - (db_j/dx) W - W (db_j/dx)'`` (:func:`killing_residuals`).
+    """
+    rows = []
+    for residual in killing_residuals(W, system.B):
+        for i in range(W.shape[0]):
+            for j in range(i, W.shape[0]):
+                e = residual.entries[i, j]
+                rows += _rows_of(e, np.ones(e.nterms, dtype=bool))
+    return rows
+
+
+def structural_rows(
+    system, W: PolyMatrix, rho, congruence: np.ndarray, structural: bool, killing=None
+) -> list:
+    """Exact rows of the input-direction condition (unless structural) and of odd top degrees.
 
     Computed in user coordinates, where the Killing condition is checked and
     where the top-degree part of a condition is the same as in any affinely
-    scaled coordinates.
+    scaled coordinates. ``killing`` is the list of rows of the form's
+    input-direction condition (default: ``dW/dx B = 0`` on all of W,
+    :func:`killing_rows`); it is used only when not ``structural``.
     """
     states = system.states
     rows = []
     if not structural:
-        for residual in killing_residuals(W, system.B):
-            for i in range(W.shape[0]):
-                for j in range(i, W.shape[0]):
-                    e = residual.entries[i, j]
-                    rows += _rows_of(e, np.ones(e.nterms, dtype=bool))
+        rows += killing_rows(system, W) if killing is None else list(killing)
     A = jacobian(system.f, states)
     AW = A @ W
     P = W.lie_derivative(system.f) - AW - AW.T

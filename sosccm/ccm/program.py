@@ -140,7 +140,9 @@ class CCMProgram:
         actuated = system.actuated_states() if system.ninputs else ()
         self.depends_on = depends = tuple(opts.depends_on)
         # dW/dx B = 0 holds by construction when B is constant and W ignores
-        # every actuated state; otherwise it joins the exact linear conditions.
+        # every actuated state; otherwise the form's condition along the
+        # input directions (all of W, or Bperp' W Bperp for bperp) joins the
+        # exact linear conditions.
         structural = not system.ninputs or (system.constant_B and not set(depends) & set(actuated))
         rho_on = tuple(opts.rho_depends_on) if self.form.has_rho else None
         self.congruence_user = self.form.user_congruence(system)
@@ -159,8 +161,8 @@ class CCMProgram:
         if not self.basis.vectors:
             raise ArgumentError(
                 f"no metric of degree {opts.degree} in {', '.join(depends) or 'no state'} "
-                "satisfies dW/dx B = 0 and the exact cancellations its conditions force; "
-                "try another degree"
+                f"satisfies {self.form.invariance} and the exact cancellations its conditions "
+                "force; try another degree"
             )
         # (W, rho) share the coefficients xi: blockdiag(W, rho) in z at c = N xi.
         # [scale hook] one sparse product, not one matrix per basis vector.
@@ -262,7 +264,8 @@ class CCMProgram:
         """
         system = self.system
         Wx, rhox = layout.symbolic()
-        rows = structural_rows(system, Wx, rhox, self.congruence_user, structural)
+        killing = None if structural else self.form.killing_rows(system, layout)
+        rows = structural_rows(system, Wx, rhox, self.congruence_user, structural, killing)
         if not self.form.exact_analysis:
             basis = MetricBasis(layout, rational_null_space(rows, layout.size)) if rows else None
             return basis, {}, False

@@ -6,7 +6,13 @@ from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
-__all__ = ["rational_inverse", "exact_rank", "LeastNormSolution", "least_norm_solve"]
+__all__ = [
+    "rational_inverse",
+    "exact_rank",
+    "null_space",
+    "LeastNormSolution",
+    "least_norm_solve",
+]
 
 
 def rational_inverse(M: Sequence[Sequence[Fraction]]) -> list[list[Fraction]] | None:
@@ -47,6 +53,37 @@ def exact_rank(M: Sequence[Sequence[Fraction]]) -> int:
                 rows[r] = [a - factor * b for a, b in zip(rows[r], pr, strict=True)]
         rank += 1
     return rank
+
+
+def null_space(M: Sequence[Sequence[Fraction]], ncols: int) -> list[list[Fraction]]:
+    """An exact basis of ``{v : M v = 0}`` as an ``(ncols, k)`` matrix (one column per vector).
+
+    From the reduced row echelon form of ``M``: one vector per free column
+    ``c``, ``e_c - sum_p R[p, c] e_pivot(p)``.
+    """
+    rows = [[Fraction(v) for v in r] for r in M]
+    pivots: list[int] = []
+    rank = 0
+    for col in range(ncols):
+        pivot = next((r for r in range(rank, len(rows)) if rows[r][col] != 0), None)
+        if pivot is None:
+            continue
+        rows[rank], rows[pivot] = rows[pivot], rows[rank]
+        inv = 1 / rows[rank][col]
+        rows[rank] = [v * inv for v in rows[rank]]
+        for r in range(len(rows)):
+            if r != rank and rows[r][col] != 0:
+                factor = rows[r][col]
+                rows[r] = [a - factor * b for a, b in zip(rows[r], rows[rank], strict=True)]
+        pivots.append(col)
+        rank += 1
+    free = [c for c in range(ncols) if c not in pivots]
+    basis = [[Fraction(0)] * len(free) for _ in range(ncols)]
+    for q, c in enumerate(free):
+        basis[c][q] = Fraction(1)
+        for p, col in enumerate(pivots):
+            basis[col][q] = -rows[p][c]
+    return basis
 
 
 @dataclass

@@ -13,15 +13,18 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from fractions import Fraction
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from ...poly import PolyMatrix, Polynomial
 from ...sos.program import quadratic_form
+from ..exact_basis import killing_rows
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from ...certificate.numbers import Number
+    from ..exact_basis import Layout
     from ..program import CCMProgram
     from ..system import System
 
@@ -45,12 +48,16 @@ class SynthesisForm(ABC):
         Whether the exact cancellation analysis runs on its condition (the
         rate-parametric contraction conditions); otherwise only the
         structural rows (Killing, odd top degrees) are imposed.
+    invariance : str
+        The condition on W along the input directions that the form needs,
+        as messages name it (:meth:`killing_rows` imposes it).
     """
 
     name: ClassVar[str]
     condition: ClassVar[str] = "contraction"
     has_rho: ClassVar[bool] = False
     exact_analysis: ClassVar[bool] = True
+    invariance: ClassVar[str] = "dW/dx B = 0"
 
     def check(self, system: System, values: Any) -> None:  # noqa: B027 (a no-op by default)
         """Raise :class:`~sosccm.errors.OptionError` if the form does not fit the system."""
@@ -62,6 +69,17 @@ class SynthesisForm(ABC):
         """
         n, h = program.system.nstates, program.halfwidth
         return np.diag(1.0 / h), np.eye(n)
+
+    def killing_rows(self, system: System, layout: Layout) -> list[dict[int, Fraction]]:
+        """Exact rows over the coefficients of ``layout`` of the condition :attr:`invariance`.
+
+        Imposed only when W may vary along an input direction (some actuated
+        state in ``depends_on``, or a state-dependent B). Default: the
+        Killing condition ``d_{b_j} W - (db_j/dx) W - W (db_j/dx)' = 0`` on
+        every entry of W, which the multiplier forms need (the path integral
+        of ``rho`` must not see the input, docs/system-file.md).
+        """
+        return killing_rows(system, layout.symbolic()[0])
 
     def user_congruence(self, system: System) -> np.ndarray:
         """The congruence in user coordinates used by the structural analysis."""

@@ -1,9 +1,20 @@
-"""Form ``bperp``: ``Bperp' (-d_f W + A W + W A' + 2 lambda W) Bperp <= -eps I`` with ``dW/dx B = 0``.
+"""Form ``bperp``: ``Bperp' (-d_f W + A W + W A' + 2 lambda W) Bperp <= -eps I``.
 
 The condition projected onto the null space of ``B'`` (Manchester and
-Slotine, IEEE TAC 2017): no multiplier is searched, B is constant, and the
-controller is the min-norm one (any input that makes the energy decrease at
-the rate exists by the condition).
+Slotine, IEEE TAC 2017): no multiplier is searched and B is constant. Along
+the input directions only the projected block must not change (their strong
+CCM condition (C2)):
+
+    Bperp' (d_{b_j} W - (db_j/dx) W - W (db_j/dx)') Bperp = 0,  j = 1..m,
+
+so W's other blocks may depend on actuated states. With ``eta = M dx`` in
+the null space of ``B'`` the energy's integrand along a geodesic is then
+independent of the input, so for every endpoint input path some input makes
+``dE/dt <= -2 lambda E``; the controller is the min-norm one, the smallest
+such input at the endpoint, on the geodesic of the full ``M = W^-1``. The
+multiplier path integral ``-1/2 int rho B' M gamma_s`` needs a ``rho(x)``
+that does not depend on the input, i.e. ``dW/dx B = 0`` on all of W (form
+rho): this form supports "min_norm" only (docs/system-file.md).
 """
 
 from __future__ import annotations
@@ -45,7 +56,8 @@ class Bperp(Form):
     def claim_lines(self) -> list[str]:
         return [
             "    d' (d_f W - A W - W A' - 2 LAMBDA W) d >= EPS |d|^2  for all d with B' d = 0",
-            "    dW/dx B = 0  (W does not change along the input directions)",
+            "    Bperp' (d_b W) Bperp = 0 for every input column b (B constant): the block of W"
+            " seen by the claim does not change along the input directions",
         ]
 
     def conclusion(self) -> str:
@@ -53,7 +65,8 @@ class Bperp(Form):
             "Hence the differential Lyapunov function V = dx' M(x) dx satisfies dV/dt <= "
             "-2 LAMBDA V along the closed loop while x stays in the domain, so the Riemannian "
             "distance to the reference decays like exp(-LAMBDA t). Form 'bperp': only the "
-            "min-norm controller applies (rho is None)."
+            "min-norm controller applies (rho is None; its geodesic uses the full W, and "
+            "W's blocks outside Bperp' W Bperp may depend on actuated states)."
         )
 
 

@@ -2,7 +2,10 @@
 
 The claim ``T' (P - eps I) T >= 0`` with ``B' T = 0`` and ``rank T = n - rank B``
 is ``Bperp' (-d_f W + A W + W A' + 2 lambda W) Bperp <= -eps I`` (T spans the
-null space of ``B'``). B must be constant.
+null space of ``B'``). B must be constant. Along the input directions the form
+needs only ``Bperp' (d_{b_j} W - (db_j/dx) W - W (db_j/dx)') Bperp = 0``
+(:func:`~sosccm.verify.structure.projected_killing`), not ``dW/dx B = 0``
+on all of W.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from sosccm.certificate.model import Certificate
 from sosccm.exact.linalg import exact_rank
 from sosccm.verify.forms.base import ExactForm, register
 from sosccm.verify.matrices import MetricParts, PolyMatrix
-from sosccm.verify.structure import CheckResult, killing
+from sosccm.verify.structure import CheckResult, projected_killing
 
 __all__ = ["BperpVerifier"]
 
@@ -30,7 +33,7 @@ class BperpVerifier(ExactForm):
     def checks(self, cert: Certificate) -> list[CheckResult]:
         constant = all(p.is_constant() for row in cert.B for p in row)
         message = "B is constant" if constant else "form bperp needs a constant B"
-        return [killing(cert), CheckResult("constant_B", constant, message)]
+        return [projected_killing(cert), CheckResult("constant_B", constant, message)]
 
     def congruence(self, cert: Certificate, T: Sequence[Sequence[Fraction]]) -> tuple[bool, str]:
         n, m = cert.nstates, len(cert.inputs)
