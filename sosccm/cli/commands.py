@@ -413,10 +413,9 @@ def simulate(args, progress: _io.Progress) -> int:
     _check_simulation_time(args.horizon, args.dt, len(x0s) if x0s else 3)
     modes = tuple(getattr(metric, "CONTROLLER_MODES", ()))
     if args.mode is not None and args.mode not in modes:
-        raise UsageError(
-            f"--mode {args.mode}: the metric (FORM {metric.FORM!r}) supports "
-            f"{', '.join(modes) or 'no controller'}"
-        )
+        from sosccm.runtime import unsupported_mode
+
+        raise UsageError(f"--mode {args.mode}: {unsupported_mode(metric, args.mode)}")
     out = Path(args.output or simulation_plot_path(args.module))
     if not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
         raise UsageError(f"{out}: the directory does not exist or is not writable")

@@ -5,6 +5,7 @@ so ``sosccm/runtime`` can be copied next to a generated metric module into
 another project.
 """
 
+from ._checks import unsupported_mode
 from .controller import CCMController, ControlDiagnostics, OutsideDomainWarning
 from .geodesic import GeodesicError, GeodesicResult, GeodesicSolver
 from .path_image import PathImageError, PathImageResult, path_image_control
@@ -24,4 +25,5 @@ __all__ = [
     "generate_reference",
     "path_image_control",
     "simulate_tracking",
+    "unsupported_mode",
 ]

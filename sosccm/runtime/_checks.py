@@ -11,7 +11,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["as_vector", "check_metric", "module_verified", "planned", "supported_modes"]
+__all__ = [
+    "as_vector",
+    "check_metric",
+    "module_verified",
+    "planned",
+    "supported_modes",
+    "unsupported_mode",
+]
 
 _REQUIRED = ("NSTATES", "NINPUTS", "LAMBDA", "W", "dW_dx", "f", "B", "in_domain")
 
@@ -137,6 +144,33 @@ def supported_modes(metric: Any) -> tuple[str, ...]:
     if callable(getattr(metric, "rho", None)):
         return ("geodesic", "line", "min_norm")
     return ("min_norm",)
+
+
+def unsupported_mode(metric: Any, mode: str) -> str:
+    """One line saying why `metric` does not support controller `mode`, and what it supports.
+
+    The path-integral modes ("geodesic", "line") integrate ``-1/2 rho B' M
+    gamma_s``: they need a certified multiplier ``rho(x)`` that works for
+    every input, which takes ``dW/dx B = 0`` on all of W (form rho). A
+    B-perp metric certifies no rho, and its W may vary along the input
+    directions outside ``Bperp' W Bperp``; its min-norm mode needs only the
+    CCM property (docs/system-file.md, "W and the actuated states").
+    """
+    modes = supported_modes(metric)
+    form = getattr(metric, "FORM", "?")
+    if mode in ("geodesic", "line") and not callable(getattr(metric, "rho", None)):
+        why = (
+            "its path integral -1/2 int rho B' M gamma_s needs a certified multiplier rho "
+            "and dW/dx B = 0 on all of W (form rho)"
+        )
+    elif mode == "explicit":
+        why = "it carries no proved explicit feedback law (extension explicit)"
+    else:
+        why = "its certificate does not cover it"
+    return (
+        f"mode={mode!r} is not supported by this metric (FORM {form!r}): {why}; "
+        f"it supports {', '.join(modes) or 'no controller'}"
+    )
 
 
 def planned(metric: Any, name: str, count: int) -> Any:

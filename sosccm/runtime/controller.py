@@ -44,7 +44,14 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import as_vector, check_metric, module_verified, planned, supported_modes
+from ._checks import (
+    as_vector,
+    check_metric,
+    module_verified,
+    planned,
+    supported_modes,
+    unsupported_mode,
+)
 from ._linalg import all_finite, solve_trusted, spd_solve
 from .chebyshev import clenshaw_curtis_weights, lobatto_nodes
 from .geodesic import GeodesicError, GeodesicSolver
@@ -153,7 +160,8 @@ class CCMController:
     mode : {"geodesic", "line", "min_norm"}, optional
         Control law, see the module docstring. Default "geodesic"; a metric
         supports the modes in its ``CONTROLLER_MODES`` (B-perp metrics only
-        "min_norm").
+        "min_norm": no rho, and W may vary along the inputs outside
+        ``Bperp' W Bperp``); another mode is a ValueError of one line.
     degree : int, optional
         Chebyshev degree of the geodesic. Default 5.
     nnodes : int, optional
@@ -235,10 +243,7 @@ class CCMController:
         gain = getattr(metric, "INPUT_GAIN", None)
         self._gain = None if gain is None else np.asarray(gain, dtype=float)
         if mode not in supported_modes(metric):
-            raise ValueError(
-                f"mode={mode!r} is not supported by this metric (FORM "
-                f"{getattr(metric, 'FORM', '?')!r} supports {supported_modes(metric)})"
-            )
+            raise ValueError(unsupported_mode(metric, mode))
         self.metric = metric
         self.mode = mode
         default_rate = metric.EXPLICIT_LAMBDA if mode == "explicit" else metric.LAMBDA

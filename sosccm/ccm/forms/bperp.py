@@ -64,11 +64,11 @@ class BperpSynthesis(SynthesisForm):
 def projected_killing_rows(system: Any, layout: Layout) -> list[dict[int, Fraction]]:
     """Exact rows of ``T' (d_{b_j} W) T = 0`` for every input column (B constant).
 
-    With ``W_il = sum_m c_{il,m} x^m`` and ``T`` the exact null space of
+    With ``W_ic = sum_m w_{ic,m} x^m`` and ``T`` the exact null space of
     ``B'`` (:func:`_exact_bperp`), the entry ``(a, b)`` of ``T' d_{b_j} W T``
-    is ``sum_{i<=l} s_{ab}(i, l) sum_m c_{il,m} sum_k B_kj m_k x^(m - e_k)``
-    with ``s_ab(i, l) = T_ia T_lb + T_la T_ib`` (``T_ia T_ib`` for
-    ``i = l``). One row per ``(j, a <= b, monomial)``, all in rationals (B's
+    is ``sum_{i<=c} s_ab(i, c) sum_m w_{ic,m} sum_k B_kj m_k x^(m - e_k)``
+    with ``s_ab(i, c) = T_ia T_cb + T_ca T_ib`` (``T_ia T_ib`` for
+    ``i = c``). One row per ``(j, a <= b, monomial)``, all in rationals (B's
     floats read exactly, as the certificate carries them), so the certified
     ``W = N xi`` satisfies the identity to the last bit.
     """

@@ -7,14 +7,14 @@ CCM condition (C2)):
 
     Bperp' (d_{b_j} W - (db_j/dx) W - W (db_j/dx)') Bperp = 0,  j = 1..m,
 
-so W's other blocks may depend on actuated states. With ``eta = M dx`` in
-the null space of ``B'`` the energy's integrand along a geodesic is then
-independent of the input, so for every endpoint input path some input makes
-``dE/dt <= -2 lambda E``; the controller is the min-norm one, the smallest
-such input at the endpoint, on the geodesic of the full ``M = W^-1``. The
-multiplier path integral ``-1/2 int rho B' M gamma_s`` needs a ``rho(x)``
-that does not depend on the input, i.e. ``dW/dx B = 0`` on all of W (form
-rho): this form supports "min_norm" only (docs/system-file.md).
+so W's other blocks may depend on actuated states. Then every ``dx`` with
+``B' M dx = 0`` sees a contraction condition that does not depend on the
+input, so along the geodesic of ``M = W^-1`` some input gives ``dE/dt <= -2
+lambda E``, and the min-norm controller (the smallest such input at the
+endpoint) applies. The path integral ``-1/2 int rho B' M gamma_s`` needs a
+``rho(x)`` that works for every input, i.e. ``dW/dx B = 0`` on all of W
+(form rho), so this form supports "min_norm" only (docs/system-file.md,
+"W and the actuated states").
 """
 
 from __future__ import annotations
@@ -33,6 +33,8 @@ class Bperp(Form):
 
     name = "bperp"
     condition = "contraction"
+    # No rho, and W may vary along the inputs outside Bperp' W Bperp: no path integral.
+    controller_modes = ("min_norm",)
 
     def read_fields(self, metric: Mapping[str, Any], n: int, m: int, where: str) -> dict:
         if m == 0:
