@@ -68,8 +68,10 @@ class CCMOptions:
     depends_on : tuple of str or None
         States W may depend on. Default: the states no input acts on when B
         is constant with one input per actuated state (so ``dW/dx B = 0``
-        holds by construction), else every state (with the Killing condition
-        imposed exactly).
+        holds by construction), else every state. When W may vary along an
+        input direction, the form's condition there is imposed exactly: the
+        Killing condition on all of W, or for form bperp only ``Bperp'
+        (d_b W) Bperp = 0`` (:meth:`SynthesisForm.killing_rows`).
     form : str or None
         A registered form (:mod:`sosccm.ccm.forms`): ``"rho"``, ``"bperp"``,
         ``"analysis"``, ``"guaranteed_cost"``. Default: ``"guaranteed_cost"``
