@@ -40,7 +40,16 @@ import sympy as sp
 from sosccm import Box
 from sosccm.ccm import System, synthesize
 
-__all__ = ["CASES", "Case", "ccm3", "ccm3_integrator", "main", "measure", "run_cases"]
+__all__ = [
+    "CASES",
+    "Case",
+    "actuated_metric",
+    "ccm3",
+    "ccm3_integrator",
+    "main",
+    "measure",
+    "run_cases",
+]
 
 
 def ccm3(box: bool) -> System:
@@ -70,6 +79,18 @@ def ccm3_integrator(box: bool) -> System:
     f = [-x1 + x3, x1**2 - x2 - 2 * x1 * x3 + x3, -x2 + x4, -x3]
     domain = Box(states, [-1] * 4, [1] * 4) if box else None
     return System(states, [u], f, [[0], [0], [0], [1]], domain=domain, name="ccm3_int")
+
+
+def actuated_metric() -> System:
+    """``examples/systems/actuated_metric.yaml``: W must depend on the actuated x2 (form bperp)."""
+    x1, x2, u = sp.symbols("x1 x2 u")
+    f = [x1 * (x2**2 - 1) + x2**2 / 2, sp.Integer(0)]
+    domain = Box([x1, x2], [-0.4, -2], [0.4, 2])
+    return System([x1, x2], [u], f, [[0], [1]], domain=domain, name="actuated_metric")
+
+
+#: Form bperp at lambda 0.8; ``depends_on`` picks the strong or the weak condition.
+ACTUATED = {"form": "bperp", "degree": 2, "lam": 0.8, "objective": "condition", "rho_degree": None}
 
 
 @dataclass(frozen=True)
@@ -153,6 +174,20 @@ CASES = (
         {"degree": 2, "lam": 0.2},
         repeats=3,
         quick=True,
+    ),
+    Case(
+        "actuated-strong",
+        "actuated_metric bperp lambda 0.8, W(x1): dW/dx B = 0",
+        actuated_metric,
+        {**ACTUATED, "depends_on": ("x1",)},
+        repeats=5,
+    ),
+    Case(
+        "actuated-weak",
+        "actuated_metric bperp lambda 0.8, W(x1, x2): Bperp' d_bW Bperp = 0",
+        actuated_metric,
+        {**ACTUATED, "depends_on": ("x1", "x2")},
+        repeats=5,
     ),
     Case(
         "ccm4-box-2",
