@@ -60,6 +60,18 @@ def _wrap(text: str, indent: str = "") -> list[str]:
     )
 
 
+def _controller_lines(cert: Any, schema: Any, part: str) -> list[str]:
+    """The usage example's controller lines: none without a mode, the mode when not geodesic."""
+    modes = list(schema.controller_modes)
+    modes += [m for name in cert.extensions for m in extension(name).controller_modes(cert)]
+    if not modes:
+        return []
+    if part == "import":
+        return ["    from sosccm.runtime import CCMController"]
+    mode = "" if "geodesic" in modes else f", {modes[0]!r}"
+    return [f"    controller = CCMController(metric{mode})"]
+
+
 def unverified_banner() -> list[str]:
     """Comment lines placed at the top of an unverified module."""
     text = [
@@ -153,12 +165,12 @@ def module_docstring(cert: Any, module_name: str, verified: bool, version: str) 
         "",
         "    import numpy as np",
         f"    import {module_name} as metric",
-        "    from sosccm.runtime import CCMController",
+        *_controller_lines(cert, schema, "import"),
         "",
         f"    x = {_example_point(cert.domain, n)}",
         "    assert metric.VERIFIED and metric.in_domain(x)",
         "    W, dW = metric.W_and_dW_dx(x)  # shapes (n, n) and (n, n, n)",
-        "    controller = CCMController(metric)",
+        *_controller_lines(cert, schema, "call"),
         "",
         "Generated code: do not edit; regenerate with sosccm.codegen.write_metric_module.",
         "On import the file checks its own SHA-256 (INTEGRITY_OK): an edited copy",

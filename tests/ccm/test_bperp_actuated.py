@@ -144,6 +144,8 @@ def test_min_norm_closed_loop_decays_at_the_certified_rate(weak, tmp_path):
     with pytest.raises(ValueError, match="needs a certified multiplier rho") as info:
         CCMController(metric, "geodesic")
     assert "\n" not in str(info.value)
+    assert "CCMController(metric, 'min_norm')" in metric.__doc__  # the usage example runs
+    assert main(["simulate", str(path), "--mode", "line", "--quiet"]) == 2
     dt, horizon = 0.01, 6.0
     t = np.arange(0.0, horizon + 0.5 * dt, dt)
     x_ref, u_ref = np.zeros((t.size, 2)), np.zeros((t.size, 1))
