@@ -20,11 +20,13 @@ from sosccm.ccm.exact_basis import (
     Layout,
     MetricBasis,
     fixpoint,
+    killing_rows,
     rational_null_space,
     rational_null_space_of_matrix,
     structural_rows,
     with_rho_corner,
 )
+from sosccm.ccm.forms.bperp import projected_killing_rows
 from sosccm.poly import Polynomial
 
 
@@ -203,3 +205,52 @@ def test_fixpoint_imposes_a_stranded_term():
     assert _dense(vectors, 2) == [[1, 0]]
     # The Gram basis reaches x^2 y^2 as (x y)^2.
     assert [tuple(r) for r in bases["c"]] == [(1, 1)]
+
+
+def test_projected_killing_rows_free_every_block_but_the_projected_one():
+    # x1' = -x1 + x2, x2' = u, B = e2, Bperp = e1: the rows say only that
+    # W11 does not depend on x2. Degree 2 in both states: W11 keeps
+    # {1, x1, x1^2} (3 of 6 monomials), W12 and W22 keep all 6, 15 in all
+    # (the full dW/dx B = 0 leaves 9: test above).
+    x1, x2, u = sp.symbols("x1 x2 u")
+    system = System([x1, x2], [u], [-x1 + x2, 0], [[0], [1]])
+    layout = Layout.of(system.states, system.states, 2, None, 0)
+    rows = projected_killing_rows(system, layout)
+    basis = MetricBasis(layout, rational_null_space(rows, layout.size))
+    assert len(basis.vectors) == 15
+    N = basis.matrix().toarray()
+    t = layout.w_monomials.shape[0]
+    w11 = layout.pairs.index((0, 0))
+    used = np.flatnonzero(np.abs(N[w11 * t : (w11 + 1) * t]).sum(axis=1))
+    assert np.all(layout.w_monomials[used, 1] == 0)
+
+
+def test_projected_killing_rows_of_a_non_axis_input_are_exact():
+    # B = (3, 1)': Bperp = (-1/3, 1), not a float vector. Every W = N xi has
+    # Bperp' (d_b W) Bperp = 0 in rationals, and the rows are fewer than the
+    # full condition's (a 1 x 1 block against the 2 x 2 matrix).
+    x1, x2, u = sp.symbols("x1 x2 u")
+    system = System([x1, x2], [u], [-x1, -x2], [[3], [1]])
+    layout = Layout.of(system.states, system.states, 3, None, 0)
+    rows = projected_killing_rows(system, layout)
+    full = killing_rows(system, layout.symbolic()[0])
+    projected = MetricBasis(layout, rational_null_space(rows, layout.size))
+    strong = MetricBasis(layout, rational_null_space(full, layout.size))
+    assert len(strong.vectors) < len(projected.vectors) < layout.size
+    exact = projected.combine(np.random.default_rng(1).normal(size=len(projected.vectors)))
+    w, _ = projected.split(exact)
+    T = (Fraction(-1, 3), Fraction(1))
+    mons = [tuple(int(e) for e in m) for m in layout.w_monomials]
+    # (T' W T)(x) as a dict polynomial, then its derivative along b = (3, 1).
+    twt: dict = {}
+    for p, (i, j) in enumerate(layout.pairs):
+        weight = T[i] * T[j] * (1 if i == j else 2)
+        for m, c in zip(mons, w[p], strict=True):
+            twt[m] = twt.get(m, 0) + weight * c
+    derivative: dict = {}
+    for m, c in twt.items():
+        for k, b in enumerate((3, 1)):
+            if m[k]:
+                lower = m[:k] + (m[k] - 1,) + m[k + 1 :]
+                derivative[lower] = derivative.get(lower, 0) + b * m[k] * c
+    assert all(v == 0 for v in derivative.values())

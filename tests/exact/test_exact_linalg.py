@@ -7,7 +7,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from sosccm.exact.linalg import least_norm_solve
+from sosccm.exact.linalg import exact_rank, least_norm_solve, null_space
 
 
 def _columns(A: np.ndarray) -> list[dict[int, Fraction]]:
@@ -57,3 +57,18 @@ def test_tiny_rational_right_hand_sides_stay_exact():
     r = {0: Fraction(1, 2**80), 1: Fraction(-3, 2**81)}
     u = least_norm_solve(cols, rho, r).values
     assert u[0] + u[1] == r[0] and -u[0] + u[2] / 3 == r[1]
+
+
+def test_null_space_is_exact_and_complete():
+    # B' = [3, 1, 0]: the null space is spanned by (-1/3, 1, 0) and e3.
+    N = null_space([[Fraction(3), Fraction(1), Fraction(0)]], 3)
+    assert N == [[Fraction(-1, 3), 0], [1, 0], [0, 1]]
+    # Random integer matrices: M N = 0 exactly and rank N = ncols - rank M.
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        M = [[Fraction(int(v)) for v in row] for row in rng.integers(-3, 4, size=(2, 5))]
+        M.append([a + b for a, b in zip(M[0], M[1], strict=True)])  # rank 2
+        N = null_space(M, 5)
+        assert len(N[0]) == 5 - exact_rank(M) == 3
+        assert exact_rank(N) == 3
+        assert all(sum(r[i] * N[i][q] for i in range(5)) == 0 for r in M for q in range(3))
