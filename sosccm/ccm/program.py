@@ -264,7 +264,10 @@ class CCMProgram:
         """
         system = self.system
         Wx, rhox = layout.symbolic()
-        killing = None if structural else self.form.killing_rows(system, layout)
+        # An extension whose claim needs dW/dx B = 0 on all of W gets it
+        # (None: the full Killing rows), whatever the form needs.
+        full = any(synthesis_extension(name).full_killing for name in self.options.extensions)
+        killing = None if structural or full else self.form.killing_rows(system, layout)
         rows = structural_rows(system, Wx, rhox, self.congruence_user, structural, killing)
         if not self.form.exact_analysis:
             basis = MetricBasis(layout, rational_null_space(rows, layout.size)) if rows else None

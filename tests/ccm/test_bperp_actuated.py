@@ -26,9 +26,11 @@ import sympy as sp
 
 from sosccm import Box
 from sosccm.ccm import System, maximize_lambda, synthesize
+from sosccm.ccm.extensions.explicit import explicit_feedback
 from sosccm.certificate import ExactPolynomial, certificate_sha256
 from sosccm.cli import main
 from sosccm.codegen import load_metric_module, write_metric_module
+from sosccm.errors import ArgumentError
 from sosccm.runtime import CCMController, simulate_tracking
 from sosccm.systemfile import load_system_file
 from sosccm.verify import check
@@ -158,3 +160,32 @@ def test_min_norm_closed_loop_decays_at_the_certified_rate(weak, tmp_path):
         # Zero-order hold at 0.01 s: measured at most 1.002 times the envelope.
         assert np.all(E <= 1.01 * envelope + 1e-12), float(np.max(E / envelope))
         assert E[-1] < 1e-3 * E[0]  # exp(-2 * 0.8 * 6) = 6.8e-5
+
+
+def test_the_explicit_extension_asks_for_dW_dx_B_on_all_of_W(spec, weak):
+    # Its tracking loop x' = f + B k + B (u_ref - k(x_ref)) moves W along B,
+    # so with extension explicit W is kept free of x2: proved at 0.5 < 5/9,
+    # infeasible at the shipped 0.8 (the strong bound).
+    explicit = {"explicit": {"degree": 1, "lambda": 0.3}}
+    low = synthesize(spec.to_system(), spec.to_options(lam=0.5, extensions=explicit))
+    assert low.verified, low.message
+    cert = low.certificate
+    assert not any(_depends_on_x2(p) for row in cert.W for p in row)
+    assert low.verification.check("explicit.killing").ok
+    high = synthesize(spec.to_system(), spec.to_options(extensions=explicit))
+    assert high.status == "infeasible"
+    # Stage 2 alone on the weak metric is refused, and a certificate that
+    # pairs the weak metric with an explicit law fails explicit.killing.
+    with pytest.raises(ArgumentError, match="needs dW/dx B = 0 on all of W"):
+        explicit_feedback(weak.certificate, degree=1, lam=0.3)
+    (law,) = [c for c in cert.constraints if c.condition == "explicit_contraction"]
+    paired = dataclasses.replace(
+        weak.certificate,
+        extensions=dict(cert.extensions),
+        constraints=(*weak.certificate.constraints, law),
+        sha256="",
+    )
+    doc = paired.to_dict()
+    doc["sha256"] = certificate_sha256(doc)
+    report = check(doc)
+    assert not report.proved and not report.check("explicit.killing").ok

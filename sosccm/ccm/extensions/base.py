@@ -43,11 +43,16 @@ class SynthesisExtension(ABC):
         1: imposed in the CCM program beside the form's condition; 2: run
         after stage 1 is proved, with its metric fixed
         (:meth:`second_stage`), e.g. an explicit feedback law.
+    full_killing : bool
+        Whether its claim needs ``dW/dx B = 0`` on all of W even when the
+        form needs less (form bperp needs only ``Bperp' (d_b W) Bperp = 0``):
+        then the program imposes the full condition.
     """
 
     name: ClassVar[str]
     forms: ClassVar[tuple[str, ...]] = ()
     stage: ClassVar[int] = 1
+    full_killing: ClassVar[bool] = False
 
     def settings(
         self, value: Mapping[str, Any], system: System, options: CCMOptions

@@ -44,6 +44,7 @@ from ...sos import SOSProgram
 from ...sos.sets import GeneratorSet
 from ...sos.solution import Status
 from ...verify import check, project_gram
+from ...verify.structure import killing
 from ..conditions import contraction_matrix
 from .base import SynthesisExtension, register
 
@@ -391,7 +392,8 @@ def explicit_feedback(
     Raises
     ------
     ArgumentError
-        If the certificate is not proved, has no inputs or a state-dependent B.
+        If the certificate is not proved, has no inputs or a state-dependent B, or
+        its W changes along the input directions (a B-perp metric may).
     """
     start = time.perf_counter()
     if not isinstance(certificate, Certificate):
@@ -411,6 +413,13 @@ def explicit_feedback(
         settings = check_settings(raw, n, m, constant_b)
     except OptionError as exc:
         raise ArgumentError(str(exc)) from None
+    full = killing(certificate)
+    if m and not full.ok:
+        raise ArgumentError(
+            "explicit_feedback: an explicit law needs dW/dx B = 0 on all of W (its tracking "
+            f"loop moves W along B), but {full.message}; synthesize the metric with "
+            "extensions={'explicit': ...} or with W free of the actuated states"
+        )
     base = dataclasses.replace(
         certificate,
         extensions={k: v for k, v in certificate.extensions.items() if k != "explicit"},
@@ -480,6 +489,9 @@ class ExplicitSynthesis(SynthesisExtension):
     name = "explicit"
     forms = ("rho", "bperp")
     stage = 2
+    # The tracking loop x' = f + B k + B (u_ref - k(x_ref)) moves W along B by
+    # the reference's term: its claim needs dW/dx B = 0 on all of W.
+    full_killing = True
 
     def settings(
         self, value: Mapping[str, Any], system: System, options: CCMOptions

@@ -9,7 +9,10 @@ claimed as ``T' (P - eps_k I) T >= 0`` on the domain (condition
 ``explicit_contraction``). The differential dynamics of ``x' = F(x)`` are
 ``d(dx)/dt = A_cl dx`` only for a constant ``B``, so a state-dependent ``B``
 fails the check ``explicit.constant_B``. An equilibrium, when claimed, must
-satisfy ``f(x_eq) + B k(x_eq) = 0`` exactly.
+satisfy ``f(x_eq) + B k(x_eq) = 0`` exactly. The tracking loop is ``x' = F(x) + B
+(u_ref - k(x_ref))``, whose second term moves ``M`` by ``sum_j c_j d_{b_j} M``:
+the claim (about ``F`` alone) covers it only when ``dW/dx B = 0`` on all of W
+(check ``explicit.killing``; form bperp alone needs less).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from sosccm.verify.matrices import (
     transpose,
     zeros,
 )
-from sosccm.verify.structure import CheckResult
+from sosccm.verify.structure import CheckResult, killing
 
 __all__ = ["ExplicitVerifier", "closed_loop"]
 
@@ -77,6 +80,7 @@ class ExplicitVerifier(ExactExtension):
 
     def checks(self, cert: Certificate) -> list[CheckResult]:
         constant = all(p.is_constant() for row in cert.B for p in row)
+        full = killing(cert)
         out = [
             CheckResult(
                 "explicit.constant_B",
@@ -85,7 +89,17 @@ class ExplicitVerifier(ExactExtension):
                 if constant
                 else "B depends on the state: the claim omits the term (dB/dx dx) k(x), so "
                 "an explicit law is only certified for a constant B",
-            )
+            ),
+            # Tracking, x' = F(x) + B (u_ref - k(x_ref)): the reference's term moves
+            # M along B, which the claim (of F alone) leaves out unless dW/dx B = 0.
+            CheckResult(
+                "explicit.killing",
+                full.ok,
+                "dW/dx B = 0 on all of W: the reference's input term does not move M"
+                if full.ok
+                else "the law's tracking loop adds B (u_ref - k(x_ref)), along which W "
+                f"changes ({full.message}); an explicit law needs dW/dx B = 0 on all of W",
+            ),
         ]
         point = cert.extensions[self.name]["equilibrium"]
         if point is not None:
