@@ -65,6 +65,19 @@ def infeasible_advice(system: System, options: CCMOptions) -> str:
             "B depends on the state, so dW/dx B = 0 must hold exactly for a W in every state; "
             f"try {hint} (W independent of the actuated states), or {GENERIC}"
         )
+    missing = [s for s in system.actuated_states() if s not in options.depends_on]
+    if (
+        options.form == "bperp"
+        and missing
+        and options.degree > 0
+        and "explicit" not in options.extensions
+    ):
+        listed = ", ".join((*options.depends_on, *missing))
+        return (
+            f"W ignores the actuated state(s) {', '.join(missing)}; form bperp needs only "
+            "Bperp' (d_b W) Bperp = 0, so W's other blocks may depend on them: try "
+            f"depends_on: [{listed}], or {GENERIC}"
+        )
     return GENERIC
 
 

@@ -59,6 +59,7 @@ def test_strong_condition_is_infeasible_and_the_weak_one_is_proved_at_the_shippe
     # W independent of x2: dW/dx B = 0 on all of W, the only option before.
     strong = synthesize(spec.to_system(), spec.to_options(depends_on=("x1",)))
     assert strong.status == "infeasible" and not strong.verified
+    assert "try depends_on: [x1, x2]" in strong.message  # the advice names the weak option
     assert weak.lam == 0.8 and weak.alpha1 == 1.0
     # The condition objective, measured: 46.69 (solver optimum 46.690).
     assert weak.condition_number == pytest.approx(46.69, rel=1e-3)
