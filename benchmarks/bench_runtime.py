@@ -17,7 +17,8 @@ False`` and the controller tests ``W``'s Cholesky factor at every step;
 for the verified ``ccm3`` on its box the certificate proves ``W`` positive
 definite and that test is skipped.
 
-Run: ``python benchmarks/bench_runtime.py``.
+Run: ``python benchmarks/bench_runtime.py`` (``--timing``: the step times only;
+``--explicit``: only the explicit law's row).
 """
 
 from __future__ import annotations
@@ -367,7 +368,24 @@ def path_image_step_times(metric, ref, x0, horizon, repeats=REPEATS):
     ]
 
 
+def explicit_row() -> None:
+    """The row ``ccm3 explicit``: the explicit law's step along closed-loop runs."""
+    explicit = explicit_ccm3(_MODULES.name)
+    if explicit is None:
+        return
+    # The explicit law u = u_ref + k(x) - k(x_ref): no path (goal < 5 us).
+    timepts = np.arange(0, T_END + 1e-9, DT)
+    ref = generate_reference(explicit, lambda t: [0.3 * np.sin(t)], [0.1, -0.1, 0.05], timepts)
+    x0 = ref.states[0] + np.array([-0.4, 0.3, 0.4])
+    [(med, p99, lo, hi, count)] = step_times(explicit, (("explicit", {}),), ref, x0, timepts)
+    spread = f"{lo:.1f}-{hi:.1f}"
+    print(f"{'ccm3':8} {'explicit':22} {med:9.1f} {p99:9.1f} {spread:>9} {count:6d}")
+
+
 def main() -> None:
+    if "--explicit" in sys.argv:  # only the explicit law's row
+        explicit_row()
+        return
     print(
         f"control-step time along {REPEATS} closed-loop runs (dt = {DT}, {T_END} s), "
         "microseconds: median of the run medians, p99 of all steps, range of the run medians"
@@ -386,15 +404,7 @@ def main() -> None:
         x0 = ref.states[0] + np.array([-0.4, 0.3, 0.4])
         for label, med, lo, hi, count in path_image_step_times(ccm3, ref, x0, T_END):
             print(f"{'ccm3':8} {label:22} {med:9.0f} {'':>9} {f'{lo:.0f}-{hi:.0f}':>9} {count:6d}")
-    explicit = explicit_ccm3(_MODULES.name)
-    if explicit is not None:
-        # The explicit law u = u_ref + k(x) - k(x_ref): no path (goal < 5 us).
-        timepts = np.arange(0, T_END + 1e-9, DT)
-        ref = generate_reference(explicit, lambda t: [0.3 * np.sin(t)], [0.1, -0.1, 0.05], timepts)
-        x0 = ref.states[0] + np.array([-0.4, 0.3, 0.4])
-        [(med, p99, lo, hi, count)] = step_times(explicit, (("explicit", {}),), ref, x0, timepts)
-        spread = f"{lo:.1f}-{hi:.1f}"
-        print(f"{'ccm3':8} {'explicit':22} {med:9.1f} {p99:9.1f} {spread:>9} {count:6d}")
+    explicit_row()
     if "--timing" in sys.argv:
         return
     print()

@@ -248,18 +248,11 @@ class CCMController:
         self.mode = mode
         default_rate = metric.EXPLICIT_LAMBDA if mode == "explicit" else metric.LAMBDA
         self.rate = float(default_rate if rate is None else rate)
-        self._k_difference = None
-        if mode == "explicit":
-            pair = getattr(metric, "k_difference", None)
-            k = metric.k
-            self._k_difference = pair if callable(pair) else (lambda a, b: k(a) - k(b))
-        self._explicit_pending = {
-            "path": "explicit",
-            "v": None,
-            "energy": np.nan,
-            "iterations": 0,
-            "converged": True,
-        }
+        self._explicit_law = _explicit_law(metric, self.nstates, self.ninputs, mode)
+        # The explicit step's domain test, fixed here: None (ask in_domain),
+        # () (global) or the box's finite (lower, upper) pairs, which the
+        # test of both states then doubles as their finiteness check.
+        self._explicit_box = _explicit_box(_domain_test(metric))
         self.geodesic = GeodesicSolver(
             metric,
             degree,
@@ -356,7 +349,7 @@ class CCMController:
             domain; every such step is flagged in `last_diagnostics`.
         """
         start = time.perf_counter()
-        if self._k_difference is not None:
+        if self._explicit_law is not None:
             return self._explicit(x, x_ref, u_ref, start)
         x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
         straight_inside = None  # whether the segment is in the domain, once known
@@ -427,8 +420,7 @@ class CCMController:
         if self._diagnostics is None and self._pending is not None:
             pending = self._pending
             if isinstance(pending, tuple):  # an explicit step (see _explicit)
-                keys = ("x", "x_ref", "u_ref", "u", "in_domain", "reason", "solve_time")
-                pending = {**self._explicit_pending, **dict(zip(keys, pending, strict=True))}
+                pending = _explicit_pending(pending)
             self._diagnostics = self._build_diagnostics(pending)
         return self._diagnostics
 
@@ -561,39 +553,82 @@ class CCMController:
     def _explicit(self, x, x_ref, u_ref, start: float) -> np.ndarray:
         """``u_ref + k(x) - k(x_ref)``: the proved explicit law (no path, no solve).
 
-        Arguments are checked as in :meth:`_arguments` (float arrays of the
-        right shapes, finite), with the lists it makes reused by the domain
-        test, which is on the two states: the claim needs the closed loop's
-        states in the domain (a box needs no call into the module).
+        The lean step: float arrays of the right shapes (else the checks of
+        :meth:`_arguments`) are read once into lists, which the law
+        (``explicit_input``), the domain test and the finiteness test
+        share. The box test of both states, true only for finite entries,
+        is their finiteness test on the common path; a finite ``u`` implies a
+        finite ``u_ref``. Any other outcome takes :meth:`_explicit_checked`,
+        which raises for a non-finite argument and returns ``u = u_ref``
+        (``path == "none"``) for a non-finite law. Same ``u`` and flags as
+        the checked step, bit for bit (``tests/runtime/test_explicit_step.py``).
         """
+        S, F = self._state_shape, _FLOAT
         if not (
-            type(x) is type(x_ref) is type(u_ref) is np.ndarray
-            and x.dtype == x_ref.dtype == u_ref.dtype == _FLOAT
-            and x.shape == x_ref.shape == self._state_shape
+            type(x) is np.ndarray
+            and type(x_ref) is np.ndarray
+            and type(u_ref) is np.ndarray
+            and x.dtype is F
+            and x_ref.dtype is F
+            and u_ref.dtype is F
+            and x.shape == S
+            and x_ref.shape == S
             and u_ref.shape == self._input_shape
         ):
-            x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
+            return self._explicit_checked(x, x_ref, u_ref, start)
         xl, rl = x.tolist(), x_ref.tolist()
-        if not math.isfinite(sum(xl) + sum(rl) + sum(u_ref.tolist())):
-            x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)  # raises, naming the argument
-        u = self._k_difference(x, x_ref) + u_ref
-        reason = None
-        if not math.isfinite(sum(u.tolist())):
-            u, reason = u_ref.copy(), "non-finite explicit law; returned u_ref"
-        kind, data = self._domain
-        if kind == "global":
+        box = self._explicit_box
+        if box:
             inside = True
-        elif kind == "box":
-            lo, hi = data
-            inside = all(a <= p <= b for p, a, b in zip(xl, lo, hi)) and all(  # noqa: B905
-                a <= q <= b
-                for q, a, b in zip(rl, lo, hi)  # noqa: B905 - lengths checked
-            )
-        else:
+            for p, q, (a, b) in zip(xl, rl, box):  # noqa: B905 - lengths checked
+                if not (a <= p <= b and a <= q <= b):
+                    inside = False
+                    break
+            if not inside:
+                return self._explicit_checked(x, x_ref, u_ref, start)
+        elif not math.isfinite(sum(xl) + sum(rl)):
+            return self._explicit_checked(x, x_ref, u_ref, start)
+        elif box is None:
             inside = bool(np.all(self.metric.in_domain(np.stack([x_ref, x]))))
+        else:
+            inside = True
+        values = self._explicit_law(xl, rl, u_ref.tolist())
+        if not math.isfinite(sum(values)):
+            return self._explicit_checked(x, x_ref, u_ref, start)
         if not inside:
             self._warn_outside()
+        u = np.array(values)
         # A tuple: the dict of the diagnostics is made only when they are read.
+        self._pending = (x, x_ref, u_ref, u, inside, None, time.perf_counter() - start)
+        self._diagnostics = None
+        return u
+
+    def _explicit_checked(self, x, x_ref, u_ref, start: float) -> np.ndarray:
+        """The explicit step with every check spelled out (the lean step's reference).
+
+        The arguments as in :meth:`_arguments` (raises for a wrong shape or a
+        non-finite entry), ``u = u_ref + (k(x) - k(x_ref))`` in floats, and
+        the domain test of both states (the claim is about the closed loop's
+        states). A non-finite law gives ``u = u_ref`` and ``path == "none"``:
+        no feedback, so no guarantee, as in the other modes.
+        """
+        x, x_ref, u_ref = self._arguments(x, x_ref, u_ref)
+        xl, rl = x.tolist(), x_ref.tolist()
+        values = self._explicit_law(xl, rl, u_ref.tolist())
+        reason = None
+        if math.isfinite(sum(values)) or all(map(math.isfinite, values)):
+            u = np.array(values)
+        else:
+            u, reason = u_ref.copy(), "non-finite explicit law; returned u_ref"
+        box = self._explicit_box
+        if box:
+            inside = all(a <= p <= b and a <= q <= b for p, q, (a, b) in zip(xl, rl, box))  # noqa: B905
+        elif box is None:
+            inside = bool(np.all(self.metric.in_domain(np.stack([x_ref, x]))))
+        else:
+            inside = True
+        if not inside:
+            self._warn_outside(stacklevel=5)  # control -> _explicit -> here
         self._pending = (x, x_ref, u_ref, u, inside, reason, time.perf_counter() - start)
         self._diagnostics = None
         return u
@@ -662,8 +697,12 @@ class CCMController:
             self._warn_outside()
         return inside
 
-    def _warn_outside(self) -> None:
-        """Warn, the first time only, that the path left the certified domain."""
+    def _warn_outside(self, stacklevel: int = 4) -> None:
+        """Warn, the first time only, that the path left the certified domain.
+
+        `stacklevel` points the warning at the caller of :meth:`control`
+        (4: from a method that :meth:`control` calls).
+        """
         if self._warned_domain:
             return
         self._warned_domain = True
@@ -672,7 +711,7 @@ class CCMController:
             "the CCM guarantees do not hold there. Further occurrences are only "
             "flagged in last_diagnostics.in_domain.",
             OutsideDomainWarning,
-            stacklevel=4,
+            stacklevel=stacklevel,
         )
 
     def _build_diagnostics(self, p: dict[str, Any]) -> ControlDiagnostics:
@@ -765,3 +804,58 @@ def _is_constant_B(metric: Any) -> tuple[bool, np.ndarray | None]:
     first = values[0]
     constant = all(np.array_equal(first, other) for other in values[1:])
     return constant and all_finite(first), first
+
+
+def _explicit_law(metric: Any, n: int, m: int, mode: str) -> Any:
+    """``(xl, rl, ul) -> ul + (k(xl) - k(rl))`` on lists of floats, checked once; None if not explicit.
+
+    The module's ``explicit_input`` (straight-line float code), else a
+    wrapper of its ``k``. One evaluation at the origin must give ``m``
+    values, so the step need not check the law's shape.
+    """
+    if mode != "explicit":
+        return None
+    law = getattr(metric, "explicit_input", None)
+    if not callable(law):
+        k = metric.k
+
+        def law(xl: list, rl: list, ul: list) -> list:
+            diff = np.asarray(k(np.array(xl)), dtype=float) - np.asarray(k(np.array(rl)), float)
+            return [a + b for a, b in zip(ul, diff.reshape(-1).tolist(), strict=True)]
+
+    zero = [0.0] * n
+    found = len(law(zero, zero, [0.0] * m))
+    if found != m:
+        raise ValueError(f"the module's explicit law gives {found} values, expected {m}")
+    return law
+
+
+def _explicit_box(test: tuple[str, Any]) -> tuple | None:
+    """The explicit step's domain: ``()`` global, finite box ``(lower, upper)`` pairs, or None."""
+    kind, data = test
+    if kind == "global":
+        return ()
+    if kind == "box":
+        pairs = tuple(zip(*data, strict=True))
+        if all(math.isfinite(a) and math.isfinite(b) for a, b in pairs):
+            return pairs
+    return None
+
+
+def _explicit_pending(step: tuple) -> dict[str, Any]:
+    """The diagnostics' record of an explicit step from its tuple (see ``_explicit``)."""
+    x, x_ref, u_ref, u, inside, reason, solve_time = step
+    return {
+        "x": x,
+        "x_ref": x_ref,
+        "u_ref": u_ref,
+        "u": u,
+        "path": "none" if reason is not None else "explicit",
+        "v": None,
+        "energy": np.nan,
+        "iterations": 0,
+        "converged": True,
+        "in_domain": inside,
+        "reason": reason,
+        "solve_time": solve_time,
+    }

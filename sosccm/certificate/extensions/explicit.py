@@ -102,7 +102,7 @@ class ExplicitFeedback(Extension):
         }
 
     def module_names(self, cert: Certificate) -> tuple[str, ...]:
-        return ("K", "k", "k_difference")
+        return ("K", "explicit_input", "k", "k_difference")
 
     def module_source(self, cert: Certificate) -> list[str]:
         return explicit_source(cert.extensions[self.name]["k"], len(cert.states))
@@ -143,7 +143,12 @@ def _monomial_code(e: tuple[int, ...]) -> str:
 
 
 def explicit_source(k: tuple[ExactPolynomial, ...], n: int) -> list[str]:
-    """Source of the module's ``k(x)``, ``K(x)`` and ``k_difference(x, x_ref)`` (batched).
+    """Source of the module's functions of the explicit law.
+
+    ``k(x)`` and ``K(x)`` (batched); ``k_difference(x, x_ref)`` (one pair of
+    float states, an array) and ``explicit_input(x, x_ref, u_ref)``, which is
+    ``u_ref + (k(x) - k(x_ref))`` from sequences of floats as a tuple of
+    floats (the runtime's explicit step: no array made or read).
 
     One monomial table holds every monomial of ``k`` and of its exact
     derivatives; ``k = mono @ C_k`` and ``K = mono @ C_K`` (coefficients
@@ -208,20 +213,34 @@ def explicit_source(k: tuple[ExactPolynomial, ...], n: int) -> list[str]:
         "",
         "def k_difference(x, x_ref):",
         f'    """k(x) - k(x_ref) for one pair of float states of shape ({n},), shape ({m},)."""',
-        "    # Straight-line float arithmetic: the runtime's explicit step is this call.",
     ]
-    names = [f"x{i}" for i in range(n)]
-    lines.append(f"    {', '.join(names)}, = x.tolist()")
-    lines.append(f"    {', '.join(f'r{i}' for i in range(n))}, = x_ref.tolist()")
-    exprs = []
+    x_names = ", ".join(f"x{i}" for i in range(n))
+    r_names = ", ".join(f"r{i}" for i in range(n))
+    differences = []
     for col in columns:
         body = [(e, v) for e, v in sorted(col.items()) if any(e)]
         at_x = " + ".join(f"{_float(v, 'k')!r}*{_monomial_code(e)}" for e, v in body) or "0.0"
         at_r = at_x
-        for i in range(n):
-            at_r = at_r.replace(f"x{i}", f"r{i}")
-        exprs.append(f"({at_x}) - ({at_r})")
-    lines.append("    return np.array((" + ", ".join(exprs) + ",))")
+        for j in range(n):
+            at_r = at_r.replace(f"x{j}", f"r{j}")
+        differences.append(f"({at_x}) - ({at_r})")
+    lines += [
+        f"    {x_names}, = x.tolist()",
+        f"    {r_names}, = x_ref.tolist()",
+        "    return np.array((" + ", ".join(differences) + ",))",
+        "",
+        "",
+        "def explicit_input(x, x_ref, u_ref):",
+        '    """u_ref + (k(x) - k(x_ref)) as a tuple of floats, from sequences of floats.',
+        "",
+        "    The runtime's explicit step (x and x_ref of length NSTATES, u_ref of",
+        "    length NINPUTS): straight-line float arithmetic, no array made or read.",
+        '    """',
+        f"    {x_names}, = x",
+        f"    {r_names}, = x_ref",
+        f"    {', '.join(f'u{i}' for i in range(m))}, = u_ref",
+        "    return (" + ", ".join(f"u{i} + ({d})" for i, d in enumerate(differences)) + ",)",
+    ]
     return lines
 
 
