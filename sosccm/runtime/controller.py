@@ -67,6 +67,7 @@ NO_FEEDBACK_REASON = (
     "no feedback: returned u = u_ref"
 )
 _FLOAT = np.dtype(float)
+_ARRAY = np.ndarray
 
 
 class OutsideDomainWarning(RuntimeWarning):
@@ -565,9 +566,9 @@ class CCMController:
         """
         S, F = self._state_shape, _FLOAT
         if not (
-            type(x) is np.ndarray
-            and type(x_ref) is np.ndarray
-            and type(u_ref) is np.ndarray
+            type(x) is _ARRAY
+            and type(x_ref) is _ARRAY
+            and type(u_ref) is _ARRAY
             and x.dtype is F
             and x_ref.dtype is F
             and u_ref.dtype is F
