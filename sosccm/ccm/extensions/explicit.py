@@ -38,14 +38,16 @@ from ...certificate.extensions.explicit import CONDITION
 from ...certificate.model import Certificate, GramData, SOSConstraintData
 from ...certificate.polynomial import ExactPolynomial
 from ...errors import ArgumentError, OptionError
-from ...poly import PolyMatrix, Polynomial, jacobian
+from ...poly import PolyMatrix, Polynomial, jacobian, monomials_up_to
 from ...poly.exact_io import from_exact, to_exact
 from ...sos import SOSProgram
+from ...sos.program import multiplier_support, quadratic_form
 from ...sos.sets import GeneratorSet
 from ...sos.solution import Status
 from ...verify import check, project_gram
 from ...verify.structure import killing
 from ..conditions import contraction_matrix
+from ..explicit_exact import affine_law, law_in_user_coordinates
 from .base import SynthesisExtension, register
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -68,7 +70,12 @@ EXPLICIT_DEFAULTS: dict[str, Any] = {
     "multiplier_degree": 2,
 }
 MAX_DEGREE = 6
-CLEAN = 1e-9
+FACIAL_TOL = 1e-6
+FACIAL_ROUNDS = 3
+UNCANCELLABLE = (
+    "terms of the condition that no Gram product reaches must vanish exactly, and no law "
+    "of this degree makes them vanish"
+)
 TIGHT = {"clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}}
 
 
@@ -151,82 +158,140 @@ def check_settings(value: Mapping[str, Any], n: int, m: int, constant_b: bool) -
 
 
 class _Stage2:
-    """The stage-2 SOS program at one rate, in the certificate's scaled coordinates."""
+    """The stage-2 SOS program at one rate, in the certificate's scaled coordinates.
 
-    def __init__(self, cert: Certificate, degree: int, lam: float, eps: float, settings: dict):
+    The law's coefficients ``kappa`` (in ``z``) range over the exact affine
+    set of :func:`~sosccm.ccm.explicit_exact.affine_law`, ``kappa = kappa_0 +
+    N xi``, and the condition's Gram basis is the one found there; the
+    program searches ``xi``. ``program`` is None when that set is empty (no
+    law of the degree cancels the terms no Gram product reaches).
+    """
+
+    def __init__(
+        self,
+        cert: Certificate,
+        degree: int,
+        lam: float,
+        eps: float,
+        settings: dict,
+        restrict: np.ndarray | None = None,
+    ):
         states = cert.states
         n, m = cert.nstates, len(cert.inputs)
         self.cert, self.states = cert, states
         self.c = np.array([float(v) for v in cert.scaling_center])
         self.h = np.array([float(v) for v in cert.scaling_halfwidth])
         c, h = self.c, self.h
-        sub = (states, np.diag(h), c)
+        self.sub = (states, np.diag(h), c)
         D = PolyMatrix.from_numbers(np.diag(1.0 / h), states)
         Wx = PolyMatrix([[from_exact(p, states) for p in row] for row in cert.W], states)
-        Wz = D @ Wx.substitute_affine(*sub) @ D
-        fz = [
-            from_exact(p, states).substitute_affine(*sub).scale(1.0 / h[i])
+        self.Wz = D @ Wx.substitute_affine(*self.sub) @ D
+        self.fz = [
+            from_exact(p, states).substitute_affine(*self.sub).scale(1.0 / h[i])
             for i, p in enumerate(cert.f)
         ]
-        Bz = (
+        self.Bz = (
             np.array(
                 [[float(p.coefficients[0]) if p.exponents else 0.0 for p in row] for row in cert.B]
             )
             / h[:, None]
         )
-        self.program = program = SOSProgram(states)
+        self.lam, self.eps = lam, eps
+        self.congruence = tuple(map(tuple, np.diag(1.0 / h).tolist()))
         mindegree = 0 if settings["equilibrium"] is not None else 1
-        self.kappa = [
-            program.new_free_poly(states, degree, mindegree=mindegree, name=f"k{a}")
-            for a in range(m)
+        self.monomials = [monomials_up_to(n, degree, mindegree)] * m
+        gens = GeneratorSet.of(cert.domain) if cert.domain.kind != "global" else None
+        self.domain = None
+        if gens is not None:
+            self.domain = GeneratorSet(
+                states,
+                tuple(g.substitute_affine(*self.sub) for g in gens.inequalities),
+                tuple(q.substitute_affine(*self.sub) for q in gens.equalities),
+            )
+        md = settings["multiplier_degree"]
+        # The structural support: the condition with one column per coefficient.
+        scratch = SOSProgram(states)
+        generic = [scratch.new_poly_in_basis(states, e, name="k") for e in self.monomials]
+        G = self._condition(generic)
+        extra = None
+        if self.domain is not None:
+            aux = tuple(f"_y{a}" for a in range(n))
+            form = quadratic_form(G, aux)
+            extra = multiplier_support(G.degree, self.domain, md, n, target=form)
+        self.affine = affine_law(
+            cert,
+            self.monomials,
+            Fraction(lam),
+            Fraction(eps),
+            [[Fraction(v) for v in row] for row in self.congruence],
+            extra,
+            settings["equilibrium"],
+            restrict,
+        )
+        self.program: SOSProgram | None = None
+        if self.affine is None:
+            return
+        self.program = program = SOSProgram(states)
+        self.kappa = self._kappa(program, generic)
+        G = self._condition(self.kappa)
+        basis = self.affine.basis
+        if self.domain is None:
+            self.constraint = program.add_sos_matrix(G, name=CONDITION, basis=basis)
+        else:
+            self.constraint = program.add_nonneg_on(
+                G, self.domain, multiplier_degree=md, name=CONDITION, basis=basis
+            )
+        program.maximize_gram_margin(1.0)
+
+    def _kappa(self, program: SOSProgram, generic: list[Polynomial]) -> list[Polynomial]:
+        """``kappa = kappa_0 + N xi`` as polynomials in z with decision variables ``xi``."""
+        states, affine = self.states, self.affine
+        sizes = [e.shape[0] for e in self.monomials]
+        starts = np.cumsum([0, *sizes])
+        fixed = [
+            Polynomial(
+                states,
+                e,
+                np.array([float(v) for v in affine.particular[starts[a] : starts[a + 1]]]).reshape(
+                    -1, 1
+                ),
+            )
+            for a, e in enumerate(self.monomials)
         ]
+        self._xi_offset = program.nvars
+        if not affine.directions:
+            return fixed
+        N = np.array([[float(v) for v in col] for col in affine.directions]).T
+        image = program.new_matrix_in_image(PolyMatrix([generic], states), N, name="xi")
+        return [fixed[a] + image.entries[0, a] for a in range(len(generic))]
+
+    def _condition(self, kappa: list[Polynomial]) -> PolyMatrix:
+        """``-C_k - eps H^-2`` in z for the law `kappa` (the matrix proved PSD)."""
+        states, n, m = self.states, len(self.states), len(kappa)
+        Bz = self.Bz
         F = [
-            fz[i]
+            self.fz[i]
             + sum(
-                (self.kappa[a].scale(Bz[i, a]) for a in range(m) if Bz[i, a]),
+                (kappa[a].scale(Bz[i, a]) for a in range(m) if Bz[i, a]),
                 Polynomial.zero(states),
             )
             for i in range(n)
         ]
         A = jacobian(tuple(F), states)
-        C = contraction_matrix(Wz, tuple(F), A, PolyMatrix.from_numbers(Bz, states), None, lam)
-        G = -C - PolyMatrix.from_numbers(np.diag(1.0 / h**2), states) * eps
-        gens = GeneratorSet.of(cert.domain) if cert.domain.kind != "global" else None
-        if gens is None:
-            self.constraint = program.add_sos_matrix(G, name=CONDITION)
-        else:
-            domain = GeneratorSet(
-                states,
-                tuple(g.substitute_affine(*sub) for g in gens.inequalities),
-                tuple(q.substitute_affine(*sub) for q in gens.equalities),
-            )
-            self.constraint = program.add_nonneg_on(
-                G, domain, multiplier_degree=settings["multiplier_degree"], name=CONDITION
-            )
-        if settings["equilibrium"] is not None:
-            z_eq = (np.array([float(v) for v in settings["equilibrium"]]) - c) / h
-            at = (states, np.zeros((n, n)), z_eq)
-            for i in range(n):
-                program.add_equal(F[i].substitute_affine(*at), 0, name=f"equilibrium{i}")
-        program.maximize_gram_margin(1.0)
+        B = PolyMatrix.from_numbers(Bz, states)
+        C = contraction_matrix(self.Wz, tuple(F), A, B, None, self.lam)
+        return -C - PolyMatrix.from_numbers(np.diag(1.0 / self.h**2), states) * self.eps
 
     def law(self, x: np.ndarray) -> tuple[ExactPolynomial, ...]:
-        """``k`` in user coordinates, ``k(x) = kappa((x - c) / h)``, exactly as rounded.
+        """``k`` in user coordinates, ``k(x) = kappa((x - c) / h)``, exactly.
 
-        Coefficients below ``CLEAN`` times the largest are set to zero first:
-        the program forces some of them to vanish (terms no Gram monomial can
-        reach), which a solver meets only to rounding, and a residual of
-        1e-17 on such a term is one no exact proof can absorb.
+        ``kappa = kappa_0 + N xi`` in rationals, so the exact rows of the
+        analysis (the stranded terms, the equilibrium) hold exactly.
         """
-        inv = (self.states, np.diag(1.0 / self.h), -self.c / self.h)
-        out = []
-        for kap in self.kappa:
-            p = kap.assign(x).in_variables(self.states)
-            coef = p.numeric_coefficients().ravel()
-            keep = np.abs(coef) > CLEAN * max(float(np.abs(coef).max(initial=0.0)), 1e-300)
-            p = Polynomial(self.states, p.exponents[keep], coef[keep].reshape(-1, 1))
-            out.append(to_exact(p.substitute_affine(*inv), self.states))
-        return tuple(out)
+        count = len(self.affine.directions)
+        xi = x[self._xi_offset : self._xi_offset + count]
+        kappa = self.affine.combine(xi)
+        return law_in_user_coordinates(self.cert, self.monomials, kappa)
 
     def constraint_data(self, sol: SOSSolution, eps: Fraction) -> SOSConstraintData:
         c = self.constraint
@@ -235,7 +300,7 @@ class _Stage2:
             name=CONDITION,
             condition=CONDITION,
             margin=eps,
-            congruence=tuple(map(tuple, np.diag(1.0 / self.h).tolist())),
+            congruence=self.congruence,
             variables=variables,
             sos=_gram(sol.gram(c)),
             multipliers=tuple((i, _gram(g)) for i, g in sol.multiplier_grams(c)),
@@ -244,108 +309,83 @@ class _Stage2:
             ),
         )
 
+    def facially_reduced(self, sol: SOSSolution) -> np.ndarray | None:
+        """The Gram basis without the monomials the solution leaves at zero (None: none).
+
+        A condition with no strictly feasible Gram matrix (some monomial's
+        diagonal forced to zero) ends at a margin of about 0, where no exact
+        proof holds; dropping those monomials and re-running the analysis
+        (which then strands their terms and imposes them exactly) gives the
+        face on which a margin exists, as stage 1 does.
+        """
+        diag = np.diag(sol.gram(self.constraint).Q)
+        keep = diag > FACIAL_TOL * max(float(diag.max(initial=0.0)), FACIAL_TOL)
+        if keep.all() or not keep.any():
+            return None
+        return self.constraint.gram.basis[keep]
+
 
 def _gram(gram: Any) -> GramData:
     Q = np.asarray(gram.Q, dtype=float)
     return GramData(basis=np.asarray(gram.basis), gram=0.5 * (Q + Q.T))
 
 
-def _exact_equilibrium(
-    cert: Certificate, k: tuple[ExactPolynomial, ...], point: Sequence[Fraction]
-) -> tuple[ExactPolynomial, ...]:
-    """Shift k's constant terms (exactly) so that ``f(x_eq) + B k(x_eq) = 0`` where B allows."""
-    n, m = cert.nstates, len(cert.inputs)
-    B = [[p.coefficients[0] if p.exponents else Fraction(0) for p in row] for row in cert.B]
-    r = [
-        _value(cert.f[i], point) + sum(B[i][a] * _value(k[a], point) for a in range(m))
-        for i in range(n)
-    ]
-    # delta = -(B'B)^-1 B' r in rationals (B has full column rank for a CCM with inputs).
-    BtB = [[sum(B[i][a] * B[i][b] for i in range(n)) for b in range(m)] for a in range(m)]
-    rhs = [-sum(B[i][a] * r[i] for i in range(n)) for a in range(m)]
-    delta = _solve(BtB, rhs)
-    if delta is None:
-        return k
-    out = []
-    for a, p in enumerate(k):
-        terms = dict(zip(p.exponents, p.coefficients, strict=True))
-        zero = (0,) * n
-        terms[zero] = terms.get(zero, Fraction(0)) + delta[a]
-        keep = [(e, v) for e, v in terms.items() if v]
-        out.append(ExactPolynomial(tuple(e for e, _ in keep), tuple(v for _, v in keep), n))
-    return tuple(out)
-
-
-def _value(p: ExactPolynomial, point: Sequence[Fraction]) -> Fraction:
-    total = Fraction(0)
-    for e, c in zip(p.exponents, p.coefficients, strict=True):
-        term = Fraction(c)
-        for v, d in zip(point, e, strict=True):
-            term *= Fraction(v) ** d
-        total += term
-    return total
-
-
-def _solve(M: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] | None:
-    """Gaussian elimination in rationals (None if singular)."""
-    k = len(b)
-    A = [row[:] + [b[i]] for i, row in enumerate(M)]
-    for col in range(k):
-        piv = next((r for r in range(col, k) if A[r][col] != 0), None)
-        if piv is None:
-            return None
-        A[col], A[piv] = A[piv], A[col]
-        for r in range(k):
-            if r != col and A[r][col] != 0:
-                f = A[r][col] / A[col][col]
-                A[r] = [a - f * p for a, p in zip(A[r], A[col], strict=True)]
-    return [A[i][k] / A[i][i] for i in range(k)]
-
-
 def _attempt(
     cert: Certificate, settings: dict, lam: float, eps: Fraction, solver: str, times: dict
 ) -> tuple[str, Certificate | None, Any, str]:
-    """Solve and verify stage 2 at one rate: (status, certificate, report, why)."""
-    stage = _Stage2(cert, settings["degree"], lam, float(eps), settings)
-    report = None
-    for tight in (False, True):
+    """Solve and verify stage 2 at one rate: (status, certificate, report, why).
+
+    Each round builds the exact analysis and the program, solves it (then
+    once more with tight tolerances) and verifies; a round whose Gram matrix
+    leaves monomials at zero is followed by one on the facially reduced
+    basis, up to ``FACIAL_ROUNDS`` rounds.
+    """
+    report, restrict = None, None
+    for _ in range(FACIAL_ROUNDS):
         start = time.perf_counter()
-        sol = stage.program.solve(solver, **(TIGHT.get(solver, {}) if tight else {}))
-        times["solve"] = times.get("solve", 0.0) + time.perf_counter() - start
-        if sol.status in (Status.INFEASIBLE, Status.INFEASIBLE_INACCURATE):
-            return "infeasible", None, None, f"solver: {sol.solver_status}"
-        if sol.x is None or sol.status not in (Status.OPTIMAL, Status.OPTIMAL_INACCURATE):
-            return "solver_error", None, None, f"solver status {sol.status} ({sol.solver_status})"
-        k = stage.law(sol.x)
-        if settings["equilibrium"] is not None:
-            k = _exact_equilibrium(cert, k, settings["equilibrium"])
-        fields = {
-            "k": k,
-            "lambda": Fraction(lam),
-            "eps": eps,
-            "equilibrium": settings["equilibrium"],
-        }
-        candidate = dataclasses.replace(
-            cert,
-            extensions={**cert.extensions, "explicit": fields},
-            constraints=(
-                *(c for c in cert.constraints if c.condition != CONDITION),
-                stage.constraint_data(sol, eps),
-            ),
-            verification=None,
-            sha256="",
-            sha256_ok=True,
-        )
-        start = time.perf_counter()
-        report = check(candidate)
-        if not report.proved:
-            repaired = project_gram(candidate)
-            second = check(repaired)
-            if second.proved:
-                candidate, report = repaired, second
-        times["verify"] = times.get("verify", 0.0) + time.perf_counter() - start
-        if report.proved:
-            return "verified", candidate, report, "proved"
+        stage = _Stage2(cert, settings["degree"], lam, float(eps), settings, restrict)
+        times["analysis"] = times.get("analysis", 0.0) + time.perf_counter() - start
+        if stage.program is None:
+            return "infeasible", None, None, "exact analysis: " + UNCANCELLABLE
+        for tight in (False, True):
+            start = time.perf_counter()
+            sol = stage.program.solve(solver, **(TIGHT.get(solver, {}) if tight else {}))
+            times["solve"] = times.get("solve", 0.0) + time.perf_counter() - start
+            if sol.status in (Status.INFEASIBLE, Status.INFEASIBLE_INACCURATE):
+                return "infeasible", None, None, f"solver: {sol.solver_status}"
+            if sol.x is None or sol.status not in (Status.OPTIMAL, Status.OPTIMAL_INACCURATE):
+                why = f"solver status {sol.status} ({sol.solver_status})"
+                return "solver_error", None, None, why
+            fields = {
+                "k": stage.law(sol.x),
+                "lambda": Fraction(lam),
+                "eps": eps,
+                "equilibrium": settings["equilibrium"],
+            }
+            candidate = dataclasses.replace(
+                cert,
+                extensions={**cert.extensions, "explicit": fields},
+                constraints=(
+                    *(c for c in cert.constraints if c.condition != CONDITION),
+                    stage.constraint_data(sol, eps),
+                ),
+                verification=None,
+                sha256="",
+                sha256_ok=True,
+            )
+            start = time.perf_counter()
+            report = check(candidate)
+            if not report.proved:
+                repaired = project_gram(candidate)
+                second = check(repaired)
+                if second.proved:
+                    candidate, report = repaired, second
+            times["verify"] = times.get("verify", 0.0) + time.perf_counter() - start
+            if report.proved:
+                return "verified", candidate, report, "proved"
+        restrict = stage.facially_reduced(sol)
+        if restrict is None:
+            break
     return "unverified", None, report, report.message if report is not None else "not proved"
 
 
