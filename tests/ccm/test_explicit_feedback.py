@@ -107,6 +107,48 @@ def test_generated_k_and_K(proved):
         ctrl.control(np.array([np.nan, 0.0, 0.0]), X[1], np.zeros(1))
 
 
+def _coefficients(cert):
+    k = cert.extensions["explicit"]["k"][0]
+    return dict(zip(k.exponents, k.coefficients, strict=True))
+
+
+def test_degree_two_law_is_proved_by_the_exact_analysis(proved, tmp_path):
+    # The exact analysis of stage 2 (sosccm/ccm/explicit_exact.py): on the
+    # feasibility metric, 17 terms no Gram product reaches must vanish, which
+    # leaves 4 of the 9 coefficients free: a linear part plus q (x3 - x1/2)^2.
+    # Without it the solver's law failed on a 1.9e-16 x1^3 x2 x3 y1 y2 residual.
+    result, _, _ = proved
+    out = explicit_feedback(result.certificate, degree=2, lam=0.5)
+    assert out.verified and out.lam == 0.5, out.message
+    c = _coefficients(out.certificate)
+    q = c[(0, 0, 2)]
+    assert q != 0 and c[(1, 0, 1)] == -q and c[(2, 0, 0)] == q / 4
+    assert set(c) == {(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0, 2), (1, 0, 1), (2, 0, 0)}
+    assert 0.05 < float(q) < 0.09 and -3.4 < float(c[(0, 0, 1)]) < -3.2
+    path = tmp_path / "quadratic.cert.json"
+    save_certificate(out.certificate, path)
+    assert main(["-q", "verify", str(path)]) == 0
+    doc = json.loads(path.read_text())
+    for exponent, factor in (([0, 0, 2], Fraction(1) + Fraction(1, 10**12)), ([0, 0, 1], 10)):
+        bad = copy.deepcopy(doc)
+        k0 = bad["extensions"]["explicit"]["k"][0]
+        at = k0["exponents"].index(exponent)
+        k0["coefficients"][at] = str(Fraction(k0["coefficients"][at]) * factor)
+        bad["sha256"] = hash_document(bad)
+        target = tmp_path / f"tampered{at}.cert.json"
+        target.write_text(json.dumps(bad))
+        assert main(["-q", "verify", str(target)]) == 1
+
+
+def test_degree_three_law_has_its_cubic_terms_cancelled_exactly(proved):
+    result, _, _ = proved
+    out = explicit_feedback(result.certificate, degree=3, lam=0.5)
+    assert out.verified and out.lam == 0.5, out.message
+    c = _coefficients(out.certificate)
+    assert c and all(sum(e) <= 2 for e in c)  # every cubic coefficient is forced to 0
+    assert check(out.certificate).proved
+
+
 def _closed_loop(module, law, x0, xr0, horizon):
     """Plant and reference together, ``u_ref = 0.3 sin t``, continuous-time law."""
     n = module.NSTATES
