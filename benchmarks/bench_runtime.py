@@ -380,6 +380,26 @@ def explicit_row() -> None:
     [(med, p99, lo, hi, count)] = step_times(explicit, (("explicit", {}),), ref, x0, timepts)
     spread = f"{lo:.1f}-{hi:.1f}"
     print(f"{'ccm3':8} {'explicit':22} {med:9.1f} {p99:9.1f} {spread:>9} {count:6d}")
+    # The same step in a tight loop (warm caches): one in-domain pair, 5 x 4000 calls.
+    ctrl = CCMController(explicit, "explicit")
+    x, x_ref, u_ref = x0 * 0.5, ref.states[50].copy(), ref.inputs[50].copy()
+    medians, steps = [], []
+    for _ in range(REPEATS):
+        ts = []
+        for _ in range(4000):
+            t = time.perf_counter()
+            ctrl.control(x, x_ref, u_ref)
+            ts.append(time.perf_counter() - t)
+        ts = np.array(ts) * 1e6
+        medians.append(np.median(ts))
+        steps.append(ts)
+    assert ctrl.last_diagnostics.guaranteed
+    runs = np.concatenate(steps)
+    spread = f"{min(medians):.1f}-{max(medians):.1f}"
+    med, p99 = np.median(medians), np.percentile(runs, 99)
+    print(
+        f"{'ccm3':8} {'explicit (tight loop)':22} {med:9.1f} {p99:9.1f} {spread:>9} {runs.size:6d}"
+    )
 
 
 def main() -> None:

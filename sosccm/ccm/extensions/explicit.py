@@ -14,9 +14,16 @@ certificate, ``x = c + H z``, where the condition reads
 ``-C_k,z - eps_k H^-2 >= 0`` exactly as stage 1's does. ``K`` is a gradient,
 so the seed's Poincare condition ``dK_i/dx = (dK_i/dx)'`` holds by
 construction and ``u = u_ref + k(x) - k(x_ref)`` integrates the differential
-feedback ``delta_u = K delta_x`` exactly. Optionally ``f(x_eq) + B k(x_eq) = 0``
-(the seed's equilibrium constraint) is imposed, then made exact in rationals
-through the constant term of ``k``.
+feedback ``delta_u = K delta_x`` exactly.
+
+Before the solve, the exact cancellation analysis of
+:mod:`sosccm.ccm.explicit_exact` (the stage-2 counterpart of stage 1's
+:func:`~sosccm.ccm.exact_basis.fixpoint`) restricts the law to the exact
+affine set ``kappa = kappa_0 + N xi`` on which every term no Gram product
+reaches vanishes, and gives the Gram basis; the law is then read back in
+rationals, so those terms are exactly zero for the verifier. Optionally
+``f(x_eq) + B k(x_eq) = 0`` (the seed's equilibrium constraint) joins those
+exact rows, so it holds exactly too.
 
 ``lambda_k`` may be below stage 1's rate; ``maximize`` bisects on it. When no
 law of the degree exists, the result says so plainly and keeps the stage-1
@@ -73,8 +80,8 @@ MAX_DEGREE = 6
 FACIAL_TOL = 1e-6
 FACIAL_ROUNDS = 3
 UNCANCELLABLE = (
-    "terms of the condition that no Gram product reaches must vanish exactly, and no law "
-    "of this degree makes them vanish"
+    "no law of this degree satisfies the exact conditions (every term of the condition "
+    "that no Gram product reaches must vanish exactly, and the equilibrium when one is asked)"
 )
 TIGHT = {"clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}}
 
