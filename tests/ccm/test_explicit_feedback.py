@@ -235,6 +235,24 @@ def test_equilibrium_constraint_is_exact():
     assert value == Fraction(1, 8) + Fraction(1, 2)  # f_2(x_eq) + k(x_eq) = 0 exactly
 
 
+def test_equilibrium_outside_the_range_of_B_is_infeasible_exactly():
+    x1, x2 = sp.symbols("x1 x2")
+    system = System(
+        [x1, x2],
+        ["u"],
+        [-x1 + x2, -(x1**3) - x2],
+        [[0], [1]],
+        domain=Box([x1, x2], [-1, -1], [1, 1]),
+        name="cubic",
+    )
+    result = synthesize(system, degree=2, lam=0.5)
+    # f_1(x_eq) = -0.5 + 0.25 != 0 and B = e_2: no k gives f + B k = 0 there.
+    out = explicit_feedback(result.certificate, degree=2, lam=0.5, equilibrium=[0.5, 0.25])
+    assert out.status == "infeasible" and out.steps == [{"lambda": 0.5, "status": "infeasible"}]
+    assert "no law of this degree satisfies the exact conditions" in out.message
+    assert "stage-1 metric is kept" in out.message and check(out.certificate).proved
+
+
 def test_state_dependent_B_is_refused():
     x1, x2 = sp.symbols("x1 x2")
     system = System(

@@ -517,7 +517,7 @@ def explicit_feedback(
     status = "infeasible" if set(statuses) == {"infeasible"} else "unverified"
     what = (
         "no polynomial feedback k(x) of this degree makes the closed loop contract in the "
-        "stage-1 metric"
+        f"stage-1 metric ({last_why})"
         if status == "infeasible"
         else f"stage 2 gave no proved law ({last_why})"
     )
