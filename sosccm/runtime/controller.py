@@ -812,7 +812,7 @@ def _explicit_law(metric: Any, n: int, m: int, mode: str) -> Any:
 
     The module's ``explicit_input`` (straight-line float code), else a
     wrapper of its ``k``. One evaluation at the origin must give ``m``
-    values, so the step need not check the law's shape.
+    floats, so the step need not check the law's shape or type.
     """
     if mode != "explicit":
         return None
@@ -825,9 +825,9 @@ def _explicit_law(metric: Any, n: int, m: int, mode: str) -> Any:
             return [a + b for a, b in zip(ul, diff.reshape(-1).tolist(), strict=True)]
 
     zero = [0.0] * n
-    found = len(law(zero, zero, [0.0] * m))
-    if found != m:
-        raise ValueError(f"the module's explicit law gives {found} values, expected {m}")
+    values = law(zero, zero, [0.0] * m)
+    if len(values) != m or not all(isinstance(v, float) for v in values):
+        raise ValueError(f"the module's explicit law must give {m} floats, found {values!r}")
     return law
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import json
+import types
 from fractions import Fraction
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from scipy.integrate import solve_ivp
 
 from sosccm import Box
 from sosccm.ccm import System, synthesize
-from sosccm.ccm.extensions.explicit import explicit_feedback
+from sosccm.ccm.extensions.explicit import Stage2Program, check_settings, explicit_feedback
 from sosccm.certificate import load_certificate, save_certificate
 from sosccm.certificate.model import hash_document
 from sosccm.cli import main
@@ -138,6 +139,35 @@ def test_degree_two_law_is_proved_by_the_exact_analysis(proved, tmp_path):
         target = tmp_path / f"tampered{at}.cert.json"
         target.write_text(json.dumps(bad))
         assert main(["-q", "verify", str(target)]) == 1
+
+
+def test_facial_reduction_strands_and_imposes_the_dropped_terms(proved):
+    # A Gram matrix that leaves monomials at zero: the next round drops them,
+    # and the terms only they reached become exact rows of the analysis.
+    result, _, _ = proved
+    cert = result.certificate
+    settings = check_settings({"degree": 2}, 3, 1, True)
+    stage = Stage2Program(cert, 2, 0.5, float(cert.eps), settings)
+    basis = stage.affine.basis  # over (z1, z2, z3, y1, y2, y3)
+    assert basis.shape == (30, 6) and stage.affine.rows == 17
+    assert len(stage.affine.directions) == 4
+
+    def solution(diagonal):
+        return types.SimpleNamespace(gram=lambda c: types.SimpleNamespace(Q=np.diag(diagonal)))
+
+    assert stage.facially_reduced(solution(np.ones(30))) is None
+    # y3 times the six quadratic monomials in z, left at zero:
+    dropped = (basis[:, 5] == 1) & (basis[:, :3].sum(axis=1) == 2)
+    assert dropped.sum() == 6
+    reduced = stage.facially_reduced(solution(np.where(dropped, 1e-9, 1.0)))
+    assert np.array_equal(reduced, basis[~dropped])
+    again = Stage2Program(cert, 2, 0.5, float(cert.eps), settings, restrict=reduced)
+    assert again.affine.basis.shape[0] == 24 and again.affine.rows == 18
+    assert len(again.affine.directions) == 3  # one more coefficient fixed exactly
+    # The same for y1: no law cancels what is stranded, said before any solve.
+    y1 = (basis[:, 3] == 1) & (basis[:, :3].sum(axis=1) == 2)
+    none = Stage2Program(cert, 2, 0.5, float(cert.eps), settings, restrict=basis[~y1])
+    assert none.affine is None and none.program is None
 
 
 def test_degree_three_law_has_its_cubic_terms_cancelled_exactly(proved):

@@ -150,9 +150,13 @@ def test_other_domains_and_modules_without_the_fast_law(module):
             assert _flags(plain) == _flags(lean) == ("explicit", ok, ok, False, True)
 
 
-def test_a_law_of_the_wrong_size_is_refused_at_construction(module):
+def test_a_law_of_the_wrong_size_or_type_is_refused_at_construction(module):
     def two(x, x_ref, u_ref):
         return (0.0, 0.0)
 
-    with pytest.raises(ValueError, match="gives 2 values, expected 1"):
-        CCMController(_Proxy(module, explicit_input=two), "explicit")
+    def complex_value(x, x_ref, u_ref):
+        return (1j,)
+
+    for law in (two, complex_value):
+        with pytest.raises(ValueError, match="must give 1 floats"):
+            CCMController(_Proxy(module, explicit_input=law), "explicit")

@@ -164,7 +164,7 @@ def check_settings(value: Mapping[str, Any], n: int, m: int, constant_b: bool) -
     return out
 
 
-class _Stage2:
+class Stage2Program:
     """The stage-2 SOS program at one rate, in the certificate's scaled coordinates.
 
     The law's coefficients ``kappa`` (in ``z``) range over the exact affine
@@ -350,7 +350,7 @@ def _attempt(
     report, restrict = None, None
     for _ in range(FACIAL_ROUNDS):
         start = time.perf_counter()
-        stage = _Stage2(cert, settings["degree"], lam, float(eps), settings, restrict)
+        stage = Stage2Program(cert, settings["degree"], lam, float(eps), settings, restrict)
         times["analysis"] = times.get("analysis", 0.0) + time.perf_counter() - start
         if stage.program is None:
             return "infeasible", None, None, "exact analysis: " + UNCANCELLABLE
