@@ -45,7 +45,7 @@ from ..verify.identities import scaled_target
 from ..verify.matrices import MetricParts
 from .exact_basis import rational_null_space
 
-__all__ = ["AffineLaw", "affine_law", "law_in_user_coordinates"]
+__all__ = ["AffineLaw", "affine_law", "law_in_user_coordinates", "linear_terms"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +131,32 @@ def _difference(P, Q):
     return out
 
 
+def linear_terms(
+    cert: Certificate, monomials: list[np.ndarray], congruence: Sequence[Sequence[Fraction]]
+) -> dict[tuple[int, ...], dict[int, Fraction]]:
+    """The parts ``p_j`` of ``p`` linear in the law's coefficients, exactly.
+
+    Keyed by the exponent over ``(z, y)``; ``{1 + j: p_j[t]}`` per term.
+    ``p_j`` is ``P`` of the law ``z^e`` minus ``P`` of the zero law, which
+    depends on neither ``lambda_k`` nor ``eps_k``: computed once per degree
+    and reused by every rate of a bisection and every facial round.
+    """
+    n, m = cert.nstates, len(cert.inputs)
+    size = sum(rows.shape[0] for rows in monomials)
+    c, h = cert.scaling_center, cert.scaling_halfwidth
+    lam = Fraction(1)  # any rate: its term -2 lambda W cancels in the difference
+    P0 = _condition_matrix(cert, tuple(ExactPolynomial((), (), n) for _ in range(m)), lam)
+    out: dict[tuple[int, ...], dict[int, Fraction]] = {}
+    for j in range(size):
+        unit = [Fraction(0)] * size
+        unit[j] = Fraction(1)
+        Pj = _condition_matrix(cert, law_in_user_coordinates(cert, monomials, unit), lam)
+        part = scaled_target(_difference(Pj, P0), Fraction(0), congruence, c, h)
+        for key, v in part.items():
+            out.setdefault(key, {})[1 + j] = v
+    return out
+
+
 def affine_law(
     cert: Certificate,
     monomials: list[np.ndarray],
@@ -140,6 +166,7 @@ def affine_law(
     extra: np.ndarray | None,
     equilibrium: Sequence[Fraction] | None = None,
     restrict: np.ndarray | None = None,
+    linear: dict[tuple[int, ...], dict[int, Fraction]] | None = None,
 ) -> AffineLaw | None:
     """The exact cancellation fixpoint of stage 2; None when no law cancels the stranded terms.
 
@@ -159,20 +186,18 @@ def affine_law(
         ``x_eq`` of ``f(x_eq) + B k(x_eq) = 0``, imposed exactly.
     restrict : ndarray of int, optional
         A facially reduced Gram basis to intersect with.
+    linear : dict, optional
+        :func:`linear_terms` of the same arguments (computed when None).
     """
     n, m = cert.nstates, len(cert.inputs)
     size = sum(rows.shape[0] for rows in monomials)
-    zero_law = tuple(ExactPolynomial((), (), n) for _ in range(m))
+    if linear is None:
+        linear = linear_terms(cert, monomials, congruence)
     c, h = cert.scaling_center, cert.scaling_halfwidth
-    P0 = _condition_matrix(cert, zero_law, lam)
+    P0 = _condition_matrix(cert, tuple(ExactPolynomial((), (), n) for _ in range(m)), lam)
     target = {e: {0: v} for e, v in scaled_target(P0, eps, congruence, c, h).items()}
-    for j in range(size):
-        unit = [Fraction(0)] * size
-        unit[j] = Fraction(1)
-        Pj = _condition_matrix(cert, law_in_user_coordinates(cert, monomials, unit), lam)
-        part = scaled_target(_difference(Pj, P0), Fraction(0), congruence, c, h)
-        for key, v in part.items():
-            target.setdefault(key, {})[1 + j] = v
+    for key, parts in linear.items():
+        target.setdefault(key, {}).update(parts)
     keys = list(target)
     exponents = np.array(keys, dtype=np.int64).reshape(len(keys), -1)
     naux = len(congruence[0])

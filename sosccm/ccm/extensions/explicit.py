@@ -54,7 +54,7 @@ from ...sos.solution import Status
 from ...verify import check, project_gram
 from ...verify.structure import killing
 from ..conditions import contraction_matrix
-from ..explicit_exact import affine_law, law_in_user_coordinates
+from ..explicit_exact import affine_law, law_in_user_coordinates, linear_terms
 from .base import SynthesisExtension, register
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -171,7 +171,9 @@ class Stage2Program:
     set of :func:`~sosccm.ccm.explicit_exact.affine_law`, ``kappa = kappa_0 +
     N xi``, and the condition's Gram basis is the one found there; the
     program searches ``xi``. ``program`` is None when that set is empty (no
-    law of the degree cancels the terms no Gram product reaches).
+    law of the degree cancels the terms no Gram product reaches). `shared`
+    carries the exact linear parts (:func:`~sosccm.ccm.explicit_exact.linear_terms`)
+    from one program of the same certificate and degree to the next.
     """
 
     def __init__(
@@ -182,6 +184,7 @@ class Stage2Program:
         eps: float,
         settings: dict,
         restrict: np.ndarray | None = None,
+        shared: dict | None = None,
     ):
         states = cert.states
         n, m = cert.nstates, len(cert.inputs)
@@ -225,15 +228,20 @@ class Stage2Program:
             aux = tuple(f"_y{a}" for a in range(n))
             form = quadratic_form(G, aux)
             extra = multiplier_support(G.degree, self.domain, md, n, target=form)
+        T = [[Fraction(v) for v in row] for row in self.congruence]
+        shared = {} if shared is None else shared
+        if shared.get("law") != (degree, mindegree):
+            shared.update(law=(degree, mindegree), linear=linear_terms(cert, self.monomials, T))
         self.affine = affine_law(
             cert,
             self.monomials,
             Fraction(lam),
             Fraction(eps),
-            [[Fraction(v) for v in row] for row in self.congruence],
+            T,
             extra,
             settings["equilibrium"],
             restrict,
+            shared["linear"],
         )
         self.program: SOSProgram | None = None
         if self.affine is None:
@@ -338,7 +346,13 @@ def _gram(gram: Any) -> GramData:
 
 
 def _attempt(
-    cert: Certificate, settings: dict, lam: float, eps: Fraction, solver: str, times: dict
+    cert: Certificate,
+    settings: dict,
+    lam: float,
+    eps: Fraction,
+    solver: str,
+    times: dict,
+    shared: dict,
 ) -> tuple[str, Certificate | None, Any, str]:
     """Solve and verify stage 2 at one rate: (status, certificate, report, why).
 
@@ -350,7 +364,7 @@ def _attempt(
     report, restrict = None, None
     for _ in range(FACIAL_ROUNDS):
         start = time.perf_counter()
-        stage = Stage2Program(cert, settings["degree"], lam, float(eps), settings, restrict)
+        stage = Stage2Program(cert, settings["degree"], lam, float(eps), settings, restrict, shared)
         times["analysis"] = times.get("analysis", 0.0) + time.perf_counter() - start
         if stage.program is None:
             return "infeasible", None, None, "exact analysis: " + UNCANCELLABLE
@@ -483,6 +497,7 @@ def explicit_feedback(
     upper = float(base.lam if settings["lambda"] is None else settings["lambda"])
     eps_k = Fraction(base.eps if settings["eps"] is None else float(settings["eps"]))
     times: dict[str, float] = {}
+    shared: dict = {}  # the exact linear parts, for every rate (Stage2Program)
     steps: list[dict] = []
     best: tuple[float, Certificate, Any] | None = None
     last_why = ""
@@ -491,7 +506,7 @@ def explicit_feedback(
     lo, hi = 0.0, upper
     while candidates:
         rate = candidates.pop()
-        status, cert, report, why = _attempt(base, settings, rate, eps_k, solver, times)
+        status, cert, report, why = _attempt(base, settings, rate, eps_k, solver, times, shared)
         steps.append({"lambda": rate, "status": status})
         statuses.append(status)
         last_why = why
