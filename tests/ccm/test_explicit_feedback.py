@@ -283,6 +283,25 @@ def test_equilibrium_outside_the_range_of_B_is_infeasible_exactly():
     assert "stage-1 metric is kept" in out.message and check(out.certificate).proved
 
 
+def test_two_inputs_quadratic_law():
+    # Two inputs, each k_a of degree 2 over its own coefficient columns.
+    x1, x2, x3 = sp.symbols("x1 x2 x3")
+    system = System(
+        [x1, x2, x3],
+        ["u1", "u2"],
+        [-x1 + x2, -(x1**3) - x2 + x3, -x3],
+        [[0, 0], [1, 0], [0, 1]],
+        domain=Box([x1, x2, x3], [-1, -1, -1], [1, 1, 1]),
+        name="two_inputs",
+    )
+    result = synthesize(system, degree=2, lam=0.5)
+    assert result.verified, result.message
+    out = explicit_feedback(result.certificate, degree=2, lam=0.5)
+    assert out.verified and out.lam == 0.5, out.message
+    k1, k2 = out.certificate.extensions["explicit"]["k"]
+    assert k1.exponents and k2.exponents and check(out.certificate).proved
+
+
 def test_state_dependent_B_is_refused():
     x1, x2 = sp.symbols("x1 x2")
     system = System(

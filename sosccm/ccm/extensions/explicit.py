@@ -40,6 +40,7 @@ from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from ...certificate.extensions.explicit import CONDITION
 from ...certificate.model import Certificate, GramData, SOSConstraintData
@@ -220,8 +221,7 @@ class Stage2Program:
             )
         md = settings["multiplier_degree"]
         # The structural support: the condition with one column per coefficient.
-        scratch = SOSProgram(states)
-        generic = [scratch.new_poly_in_basis(states, e, name="k") for e in self.monomials]
+        generic = _generic_law(states, self.monomials)
         G = self._condition(generic)
         extra = None
         if self.domain is not None:
@@ -338,6 +338,20 @@ class Stage2Program:
         if keep.all() or not keep.any():
             return None
         return self.constraint.gram.basis[keep]
+
+
+def _generic_law(states: tuple[str, ...], monomials: list[np.ndarray]) -> list[Polynomial]:
+    """The law with one coefficient column per coefficient: columns ``1..K``, input by input."""
+    size = sum(e.shape[0] for e in monomials)
+    out, offset = [], 1
+    for e in monomials:
+        t = e.shape[0]
+        cols = sp.csr_array(
+            (np.ones(t), (np.arange(t), offset + np.arange(t))), shape=(t, 1 + size)
+        )
+        out.append(Polynomial(states, e, cols))
+        offset += t
+    return out
 
 
 def _gram(gram: Any) -> GramData:
