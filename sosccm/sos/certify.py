@@ -278,7 +278,7 @@ class _Identity:
             }
         else:
             self.target = entries[0][0]
-        self.sos_basis = _embed(c.gram.basis, c.gram.variables, self.names)
+        self.sos_basis = _embed(c.s0_basis, c.gram.variables, self.names)
         self.mult_bases = [_embed(b.basis, b.variables, self.names) for _, b in c.multipliers]
         self.fixed_rows = self._fixed_rows()
 
@@ -310,7 +310,7 @@ class _Identity:
     def data(self, values: Sequence[Fraction], x: np.ndarray):
         """Exact target, ``s_0`` Gram, multipliers and equality terms at a point."""
         c = self.constraint
-        sos = FloatGram(self.sos_basis, c.gram.value(x).Q)
+        sos = FloatGram(self.sos_basis, c.s0_value(x).Q)
         mults = [
             (self.gens[i], FloatGram(basis, b.value(x).Q))
             for (i, b), basis in zip(c.multipliers, self.mult_bases, strict=True)
@@ -329,7 +329,7 @@ class _Layout:
         self.program = program
         local = np.zeros(program.nvars, dtype=bool)
         for c in program.constraints:
-            for blk in [c.gram] + [b for _, b in c.multipliers]:
+            for blk in c.s0_blocks + [b for _, b in c.multipliers]:
                 local[blk.offset : blk.offset + blk.nvars] = True
             for _, t in c.equality_multipliers:
                 local[t.decision_variables()] = True

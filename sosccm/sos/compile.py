@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from ..poly import Polynomial, polynomial_sum
 from .cones import ConeRows, check_cone, gram_rows
 from .gram import GramBlock
 
@@ -92,6 +93,13 @@ def _identity_triplets(poly):
     return rows[var], cols[var] - 1, vals[var], b, has_var
 
 
+def _identity(c) -> Polynomial:
+    """``certified - s_0``, with ``s_0`` the sum of the constraint's Gram blocks."""
+    if not c.cliques:
+        return c.certified - c.gram.polynomial()
+    return polynomial_sum([c.certified] + [-blk.polynomial() for blk in c.s0_blocks])
+
+
 def compile_program(program, cone: str | None = None) -> ConicProblem:
     """Build the conic data of an :class:`~sosccm.sos.program.SOSProgram`.
 
@@ -102,7 +110,7 @@ def compile_program(program, cone: str | None = None) -> ConicProblem:
         The cone of the Gram blocks; default the program's ``cone``.
     """
     n = program.nvars
-    identities = [(c.name, c.certified - c.gram.polynomial()) for c in program.constraints]
+    identities = [(c.name, _identity(c)) for c in program.constraints]
     identities += [(e.name, p) for e in program.equalities for p in e.polynomials]
     # Every row of A as triplets, assembled by one sparse construction at
     # the end: the zero cone (identities), then the Gram cones' rows.
@@ -128,7 +136,7 @@ def compile_program(program, cone: str | None = None) -> ConicProblem:
     # auxiliary variables of DSOS/SDSOS blocks come after it.
     margin_col = n if margin else None
     aux = n + 1 if margin else n
-    blocks = [c.gram for c in program.constraints]
+    blocks = [blk for c in program.constraints for blk in c.s0_blocks]
     blocks += [blk for c in program.constraints for _, blk in c.multipliers]
     blocks += list(program.free_blocks)
     parts = {kind: ConeRows() for kind in ("zero", "nonneg", "soc", "psd")}

@@ -29,8 +29,9 @@ from ..poly import (
     monomials_up_to,
     polynomial_sum,
 )
+from .chordal import clique_rows
 from .cones import SOLVER_CONES, check_cone
-from .gram import GramBlock
+from .gram import GramBlock, GramMatrix
 from .newton import gram_basis
 from .sets import Domain, GeneratorSet
 
@@ -58,7 +59,7 @@ class SOSConstraint:
         The polynomial proved SOS: the (scaled) expression, in quadratic form
         ``y' G y`` for a matrix, minus the multiplier terms.
     gram : GramBlock
-        Gram block of ``s_0``.
+        Gram block of ``s_0`` (with cliques: of the first clique).
     aux_variables : tuple of str
         The auxiliary variables ``y`` of a matrix constraint (empty for a scalar).
     domain : Domain or None
@@ -68,6 +69,12 @@ class SOSConstraint:
         ``(i, block)``: the SOS multiplier of generator ``i``.
     equality_generators : list of Polynomial
     equality_multipliers : list of (int, Polynomial)
+    cliques : list of (ndarray of int, GramBlock)
+        A chordal decomposition (:mod:`sosccm.sos.chordal`): ``s_0`` is the
+        sum of these blocks, each over the rows ``r`` of ``union_basis``
+        (``gram`` is the first); empty for one block over all of ``y``.
+    union_basis : ndarray of int or None
+        The basis the clique blocks are padded into.
     """
 
     name: str
@@ -80,6 +87,33 @@ class SOSConstraint:
     multipliers: list[tuple[int, GramBlock]] = field(default_factory=list)
     equality_generators: list[Polynomial] = field(default_factory=list)
     equality_multipliers: list[tuple[int, Polynomial]] = field(default_factory=list)
+    cliques: list[tuple[np.ndarray, GramBlock]] = field(default_factory=list)
+    union_basis: np.ndarray | None = None
+
+    @property
+    def s0_blocks(self) -> list[GramBlock]:
+        """The Gram blocks whose sum is ``s_0``: the clique blocks, or ``gram`` alone."""
+        return [blk for _, blk in self.cliques] if self.cliques else [self.gram]
+
+    @property
+    def s0_basis(self) -> np.ndarray:
+        """The basis of ``s_0`` as one Gram matrix (the union of the clique bases)."""
+        return self.union_basis if self.cliques else self.gram.basis
+
+    def s0_value(self, x: np.ndarray) -> GramMatrix:
+        """``s_0`` at a solution as one Gram matrix: ``Q = sum_k E_k' Q_k E_k``.
+
+        The clique blocks padded into place over :attr:`s0_basis`; PSD when
+        every ``Q_k`` is, with ``lambda_min(Q) >= min_k lambda_min(Q_k)``
+        since the cliques cover the basis.
+        """
+        if not self.cliques:
+            return self.gram.value(x)
+        s = self.union_basis.shape[0]
+        Q = np.zeros((s, s))
+        for rows, blk in self.cliques:
+            Q[np.ix_(rows, rows)] += blk.value(x).Q
+        return GramMatrix(self.gram.variables, self.union_basis, Q)
 
 
 @dataclass
@@ -354,7 +388,9 @@ class SOSProgram:
         p = self._as_poly(expr, name)
         return self._add_certified(name, p, p, aux=(), basis=basis)
 
-    def add_sos_matrix(self, G, *, name: str | None = None, basis=None) -> SOSConstraint:
+    def add_sos_matrix(
+        self, G, *, name: str | None = None, basis=None, cliques=None
+    ) -> SOSConstraint:
         """Constrain a symmetric polynomial matrix to be an SOS matrix.
 
         ``G(x)`` is SOS when ``y' G(x) y`` is SOS in ``(x, y)``; the Gram basis
@@ -367,11 +403,19 @@ class SOSProgram:
         basis : ndarray of int, shape (s, n + q), optional
             Exponent rows over ``(x, y)`` to use instead of the Newton
             polytope basis (for example after a facial reduction).
+        cliques : sequence of sequence of int, optional
+            A chordal decomposition: row sets covering ``G``'s rows (for
+            example :func:`~sosccm.sos.chordal.chordal_cliques` of its
+            sparsity graph). ``s_0`` is then a sum of one Gram block per
+            clique, over the basis monomials ``y_a m(x)`` with ``a`` in it: a
+            sufficient condition (see :mod:`sosccm.sos.chordal`).
         """
         name = self._name(name, "sos_matrix")
         G = self._as_matrix(G, name)
         aux = self.aux_names(G.shape[0])
-        return self._add_certified(name, G, quadratic_form(G, aux), aux=aux, basis=basis)
+        return self._add_certified(
+            name, G, quadratic_form(G, aux), aux=aux, basis=basis, cliques=cliques
+        )
 
     def add_nonneg_on(
         self,
@@ -382,6 +426,7 @@ class SOSProgram:
         name: str | None = None,
         basis=None,
         multiplier_bases: dict[int, np.ndarray] | None = None,
+        cliques=None,
     ) -> SOSConstraint:
         """Constrain ``expr >= 0`` (or ``expr`` PSD, for a matrix) on a set.
 
@@ -407,6 +452,9 @@ class SOSProgram:
             the domain's variables, then ``y``), for example after a facial
             reduction; an empty basis leaves generator ``i`` without a
             multiplier.
+        cliques : sequence of sequence of int, optional
+            For a matrix: split ``s_0`` into one Gram block per clique of
+            rows, as in :meth:`add_sos_matrix` (the multipliers stay whole).
         """
         is_matrix = isinstance(expr, PolyMatrix) or _looks_like_matrix(expr)
         name = self._name(name, "nonneg_on")
@@ -461,7 +509,9 @@ class SOSProgram:
             terms.append(-(t * h))
         certified = polynomial_sum(terms)
         expression = G if is_matrix else p
-        c = self._add_certified(name, expression, certified, aux=aux, basis=basis)
+        c = self._add_certified(
+            name, expression, certified, aux=aux, basis=basis, cliques=cliques if aux else None
+        )
         c.domain, c.generators, c.multipliers = domain, gens, multipliers
         c.equality_generators, c.equality_multipliers = hs, eq_multipliers
         return c
@@ -498,7 +548,13 @@ class SOSProgram:
         return eq
 
     def _add_certified(
-        self, name: str, expression, certified: Polynomial, aux: tuple[str, ...], basis=None
+        self,
+        name: str,
+        expression,
+        certified: Polynomial,
+        aux: tuple[str, ...],
+        basis=None,
+        cliques=None,
     ) -> SOSConstraint:
         if basis is None:
             basis = self._gram_basis(certified, aux, name)
@@ -506,8 +562,24 @@ class SOSProgram:
             basis = np.asarray(basis, dtype=np.int64).reshape(-1, certified.nvars)
             if basis.shape[0] == 0:
                 raise PolynomialError(f"{name}: the given Gram basis is empty")
-        block = self._new_block(certified.variables, basis, name)
-        c = SOSConstraint(name, expression, certified, block, aux_variables=aux)
+        rows = [] if cliques is None else clique_rows(basis, len(aux), cliques)
+        if len(rows) <= 1:
+            block = self._new_block(certified.variables, basis, name)
+            c = SOSConstraint(name, expression, certified, block, aux_variables=aux)
+        else:
+            parts = [
+                (r, self._new_block(certified.variables, basis[r], f"{name}[{k}]"))
+                for k, r in enumerate(rows)
+            ]
+            c = SOSConstraint(
+                name,
+                expression,
+                certified,
+                parts[0][1],
+                aux_variables=aux,
+                cliques=parts,
+                union_basis=basis,
+            )
         self.constraints.append(c)
         return c
 
@@ -645,7 +717,7 @@ class SOSProgram:
         conic = self.compile()
         return {
             "variables": self.nvars,
-            "gram_blocks": [c.gram.size for c in self.constraints]
+            "gram_blocks": [b.size for c in self.constraints for b in c.s0_blocks]
             + [b.size for c in self.constraints for _, b in c.multipliers]
             + [b.size for b in self.free_blocks],
             "equality_rows": conic.nzero,

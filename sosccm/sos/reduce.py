@@ -79,12 +79,16 @@ class DiagonalFace:
         """Number of basis monomials removed over all blocks."""
         return int(sum((~k).sum() for k in self.keep))
 
-    def kept_basis(self, block: GramBlock) -> np.ndarray:
-        """The basis of ``block`` restricted to the face."""
+    def kept(self, block: GramBlock) -> np.ndarray:
+        """Which basis monomials of ``block`` stay on the face (a boolean mask)."""
         for blk, keep in zip(self.blocks, self.keep, strict=True):
             if blk is block:
-                return blk.basis[keep]
+                return keep
         raise KeyError("the block is not part of the reduced program")
+
+    def kept_basis(self, block: GramBlock) -> np.ndarray:
+        """The basis of ``block`` restricted to the face."""
+        return block.basis[self.kept(block)]
 
 
 def diagonal_face(program) -> DiagonalFace:
@@ -206,7 +210,15 @@ def reduced_bases(face: DiagonalFace, constraints) -> dict[str, np.ndarray] | No
     """
     out = {}
     for name, c in constraints.items():
-        for key, block in [(name, c.gram)] + [(f"{name}.s{i}", b) for i, b in c.multipliers]:
+        if c.cliques:
+            # A monomial of s_0 stays when any clique block keeps it.
+            keep = np.zeros(c.union_basis.shape[0], dtype=bool)
+            for rows, blk in c.cliques:
+                keep[rows] |= face.kept(blk)
+            if 0 < keep.sum() < keep.size:
+                out[name] = c.union_basis[keep]
+        blocks = [] if c.cliques else [(name, c.gram)]
+        for key, block in blocks + [(f"{name}.s{i}", b) for i, b in c.multipliers]:
             kept = face.kept_basis(block)
             # An s_0 forced to vanish whole cannot be rebuilt (a constraint
             # needs a basis); it keeps its basis and the solver meets the

@@ -83,8 +83,12 @@ class SOSSolution:
         return block.value(self._require())
 
     def gram(self, constraint) -> GramMatrix:
-        """Gram matrix and basis of ``s_0`` behind an SOS constraint."""
-        return self.gram_of_block(constraint.gram)
+        """Gram matrix and basis of ``s_0`` behind an SOS constraint.
+
+        With a chordal decomposition, the clique blocks padded into place
+        and summed over the union basis (:meth:`SOSConstraint.s0_value`).
+        """
+        return constraint.s0_value(self._require())
 
     def multiplier_grams(self, constraint) -> list[tuple[int, GramMatrix]]:
         """``(generator index, Gram matrix)`` of each S-procedure multiplier."""
