@@ -492,6 +492,8 @@ METRIC_KEYS = {
     "cost_objective": "cost_objective",
     "multiplier_degree": "multiplier_degree",
     "cone": "cone",
+    "sparsity": "sparsity",
+    "chordal": "chordal",
     "extensions": "extensions",
 }
 #: The keys of each mapping of a system file: key path -> (required, optional).
@@ -519,6 +521,7 @@ SECTION_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "metric": ((), tuple(METRIC_KEYS)),
     "metric.lambda": (("maximize", "upper"), ("tol", "lower")),
     "metric.cost": (("Q", "R"), ()),
+    "metric.sparsity": ((), ("bandwidth", "zeros")),
     "solver": ((), ("name", "memory_budget")),
     "simulation": (("x0",), ("horizon", "dt")),
 }
@@ -994,6 +997,9 @@ class _Parser:
             cost = self.mapping(data["cost"], "metric.cost")
             self.keys(cost, "metric.cost", *SECTION_KEYS["metric.cost"])
             kwargs["cost"] = (cost["Q"], cost["R"])
+        if "sparsity" in data:
+            sparsity = self.mapping(data["sparsity"], "metric.sparsity")
+            self.keys(sparsity, "metric.sparsity", *SECTION_KEYS["metric.sparsity"])
         options = CCMOptions(
             solver=solver.name,
             solver_options=solver.settings,
@@ -1261,7 +1267,10 @@ def _options_to_dict(o: CCMOptions) -> dict[str, Any]:
         "cost_objective": o.cost_objective,
         "multiplier_degree": o.multiplier_degree,
         "cone": o.cone,
+        "chordal": o.chordal,
     }
+    if o.sparsity is not None:
+        metric["sparsity"] = dict(o.sparsity)
     if o.rho_degree is not None:
         metric["rho_degree"] = o.rho_degree
         metric["rho_depends_on"] = list(o.rho_depends_on)

@@ -103,6 +103,8 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
         rows = [[None] * n for _ in range(n)]
         for p, (i, j) in enumerate(basis.pairs):
             rows[i][j] = rows[j][i] = _exact(basis.w_monomials, w[p], n)
+        for i, j in ccm.w_zeros:  # metric.sparsity's structural zeros
+            rows[i][j] = rows[j][i] = _exact(basis.w_monomials, [], n)
         W = tuple(map(tuple, rows))
         if rho_coeffs is not None:
             rho = _exact(basis.rho_monomials, rho_coeffs, n)

@@ -138,6 +138,10 @@ def _symbolic(states, w_monomials, pairs, rho_monomials):
         cols = 1 + p * t + np.arange(t)
         c = sp.csr_array((np.ones(t), (np.arange(t), cols)), shape=(t, 1 + total))
         entries[i][j] = entries[j][i] = Polynomial(states, w_monomials, c)
+    for i in range(n):
+        for j in range(n):
+            if entries[i][j] is None:  # a structural zero of metric.sparsity
+                entries[i][j] = Polynomial.zero(states, 1 + total)
     rho = None
     if rho_monomials is not None:
         r = rho_monomials.shape[0]
@@ -350,8 +354,12 @@ class Layout:
     rho_monomials: np.ndarray | None
 
     @classmethod
-    def of(cls, states, depends_on, degree, rho_on, rho_degree) -> Layout:
-        """The layout of W of ``degree`` in ``depends_on`` and rho (None: no rho)."""
+    def of(cls, states, depends_on, degree, rho_on, rho_degree, zeros=()) -> Layout:
+        """The layout of W of ``degree`` in ``depends_on`` and rho (None: no rho).
+
+        ``zeros``: upper entries ``(i, j)`` of W that are structurally zero
+        (``metric.sparsity``); they get no coefficients.
+        """
         n = len(states)
         w_mon = _embed(monomials_up_to(len(depends_on), degree), depends_on, states)
         rho_mon = (
@@ -359,7 +367,9 @@ class Layout:
             if rho_on is None
             else _embed(monomials_up_to(len(rho_on), rho_degree), rho_on, states)
         )
-        return cls(tuple(states), w_mon, [(i, j) for j in range(n) for i in range(j + 1)], rho_mon)
+        zeros = {tuple(sorted(p)) for p in zeros}
+        pairs = [(i, j) for j in range(n) for i in range(j + 1) if (i, j) not in zeros]
+        return cls(tuple(states), w_mon, pairs, rho_mon)
 
     @property
     def size(self) -> int:

@@ -27,6 +27,7 @@ from ..sos.solvers import SettingError, solver_class
 from .extensions import synthesis_extension, synthesis_extensions
 from .forms import synthesis_form, synthesis_forms
 from .objectives import objective_kind, objectives
+from .sparsity import resolve_sparsity
 from .system import System
 
 __all__ = ["CCMOptions", "LambdaSearch", "OptionError", "MAX_DEGREE"]
@@ -122,6 +123,16 @@ class CCMOptions:
         Extension name -> its settings (:mod:`sosccm.ccm.extensions`): extra
         certified conditions beside the form's (a disturbance tube, an
         explicit feedback law, ...).
+    sparsity : mapping or None
+        A pattern of structurally zero entries of W (:mod:`sosccm.ccm.sparsity`):
+        ``{"bandwidth": k}`` (``W_ij = 0`` for ``|i - j| > k``) or
+        ``{"zeros": [[a, b], ...]}`` (state names). A restriction of the
+        search: a proved metric is a proved CCM.
+    chordal : bool
+        Impose every matrix condition as a sum of SOS matrices on the
+        maximal cliques of a chordal extension of its sparsity graph
+        (:mod:`sosccm.sos.chordal`): smaller Gram blocks, a sufficient
+        condition (exact for constant matrices). Default False.
     verify : bool
         Run the independent verifier (a result is "verified" only then).
     memory_budget : float or None
@@ -146,6 +157,8 @@ class CCMOptions:
     multiplier_degree: int | str = "auto"
     extensions: Mapping[str, Mapping[str, Any]] = field(default_factory=dict, compare=False)
     cone: str = "sos"
+    sparsity: Mapping[str, Any] | None = field(default=None, compare=False)
+    chordal: bool = False
     solver: str = "clarabel"
     solver_options: Mapping[str, Any] = field(default_factory=dict, compare=False)
     verify: bool = True
@@ -243,6 +256,9 @@ class CCMOptions:
         solver, solver_options = self._solver(cone)
         if not isinstance(self.verify, bool):
             raise OptionError("verify", f"expected true or false, got {self.verify!r}")
+        if not isinstance(self.chordal, bool):
+            raise OptionError("chordal", f"expected true or false, got {_kind(self.chordal)}")
+        sparsity = resolve_sparsity(self.sparsity, system)
         memory_budget = (
             None if self.memory_budget is None else v.positive(self.memory_budget, "memory_budget")
         )
@@ -263,6 +279,7 @@ class CCMOptions:
             cost_objective=cost_objective,
             multiplier_degree=multiplier_degree,
             cone=cone,
+            sparsity=sparsity,
             solver=solver,
             solver_options=solver_options,
             memory_budget=memory_budget,

@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import ArgumentError
 from ..poly import PolyMatrix, Polynomial, jacobian
 from ..sos import SOSProgram
+from ..sos.chordal import chordal_cliques, sparsity_graph
 from ..sos.program import SOSConstraint, multiplier_support, quadratic_form
 from ..sos.sets import GeneratorSet
 from .exact_basis import (
@@ -30,6 +31,7 @@ from .extensions import synthesis_extension
 from .forms import synthesis_form
 from .objectives import objective_kind
 from .options import CCMOptions
+from .sparsity import zero_pairs
 from .system import System
 
 __all__ = ["CCMProgram"]
@@ -148,12 +150,15 @@ class CCMProgram:
         self.congruence_user = self.form.user_congruence(system)
         self.bounded = self.domain is not None or opts.degree == 0 or not depends
         self._lam = opts.lam
-        layout = Layout.of(states, depends, opts.degree, rho_on, opts.rho_degree or 0)
+        self.w_zeros = zero_pairs(opts.sparsity, states)
+        layout = Layout.of(
+            states, depends, opts.degree, rho_on, opts.rho_degree or 0, zeros=self.w_zeros
+        )
         self.basis, self.bases, self.rate_fixed = self._exact_analysis(layout, structural)
         self.rho = None
         if self.basis is None:
             self.W = self.program.new_free_poly_matrix(
-                depends, opts.degree, (n, n), symmetric=True, name="W"
+                depends, opts.degree, (n, n), symmetric=True, name="W", zeros=self.w_zeros
             )
             if rho_on is not None:
                 self.rho = self.program.new_free_poly(rho_on, opts.rho_degree, name="rho")
@@ -197,8 +202,11 @@ class CCMProgram:
 
     def impose(self, G: PolyMatrix, name: str) -> SOSConstraint:
         """Constrain ``G`` PSD on the scaled domain (with multipliers), as condition `name`."""
+        cliques = chordal_cliques(sparsity_graph(G)) if self.options.chordal else None
         if self.domain is None:
-            c = self.program.add_sos_matrix(G, name=name, basis=self.bases.get(name))
+            c = self.program.add_sos_matrix(
+                G, name=name, basis=self.bases.get(name), cliques=cliques
+            )
         else:
             c = self.program.add_nonneg_on(
                 G,
@@ -207,6 +215,7 @@ class CCMProgram:
                 name=name,
                 basis=self.bases.get(name),
                 multiplier_bases=self._multiplier_bases(name),
+                cliques=cliques,
             )
         self.constraints[name] = c
         return c
@@ -337,7 +346,7 @@ class CCMProgram:
                 # A Gram matrix left at zero whole cannot be rebuilt on an
                 # empty basis (a constraint needs one); it stays as it is.
                 continue
-            out[name] = c.gram.basis[keep]
+            out[name] = c.s0_basis[keep]
             changed |= not keep.all()
         return out if changed else None
 

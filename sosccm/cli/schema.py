@@ -156,6 +156,28 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
         "default": "sos",
         "description": "cone of the Gram matrices: PSD, scaled or plain diagonally dominant",
     },
+    "metric.sparsity": {
+        "type": "object",
+        "description": "structurally zero entries of W: one of bandwidth, zeros",
+        "minProperties": 1,
+        "maxProperties": 1,
+    },
+    "metric.sparsity.bandwidth": {
+        "type": "integer",
+        "minimum": 0,
+        "description": "W_ij = 0 for |i - j| > bandwidth (state order)",
+    },
+    "metric.sparsity.zeros": {
+        "type": "array",
+        "items": {**_NAMES, "minItems": 2, "maxItems": 2, "uniqueItems": True},
+        "description": "pairs [a, b] of distinct states with W_ab = W_ba = 0",
+    },
+    "metric.chordal": {
+        "type": "boolean",
+        "default": False,
+        "description": "impose each matrix condition as a sum of SOS matrices on the cliques "
+        "of its sparsity graph (a sufficient condition)",
+    },
     "metric.extensions": _extensions,
     "solver.name": lambda: {
         "enum": sorted(REGISTRY),

@@ -239,20 +239,31 @@ class SOSProgram:
         symmetric: bool = False,
         mindegree: int = 0,
         name: str = "matrix",
+        zeros=(),
     ) -> PolyMatrix:
-        """A matrix of free polynomials (symmetric: one polynomial per upper entry)."""
+        """A matrix of free polynomials (symmetric: one polynomial per upper entry).
+
+        ``zeros``: entries ``(i, j)`` fixed at zero (with ``(j, i)`` when symmetric).
+        """
         rows, cols = shape
         if symmetric and rows != cols:
             raise DimensionError(f"{name}: a symmetric matrix must be square, got {shape}")
+        fixed = {tuple(p) for p in zeros}
+        if symmetric:
+            fixed |= {(j, i) for i, j in fixed}
         entries = [[None] * cols for _ in range(rows)]
         for i in range(rows):
             for j in range(cols):
+                if (i, j) in fixed:
+                    continue
                 if symmetric and j < i:
                     entries[i][j] = entries[j][i]
                 else:
                     entries[i][j] = self.new_free_poly(
                         variables, degree, mindegree=mindegree, name=f"{name}[{i},{j}]"
                     )
+        for i, j in fixed:
+            entries[i][j] = Polynomial.zero(self.indeterminates, 1 + self.nvars)
         return PolyMatrix(entries, self.indeterminates)
 
     def new_matrix_in_span(
@@ -315,6 +326,9 @@ class SOSProgram:
             out = []
             for e in row:
                 e = e.in_variables(self.indeterminates)
+                if e.is_zero:  # (a structural zero keeps whatever columns it had)
+                    out.append(Polynomial.zero(self.indeterminates, 1 + self.nvars))
+                    continue
                 C = sp.csr_array(e.coeffs)
                 if C.shape[1] != 1 + N.shape[0] or C[:, [0]].count_nonzero():
                     raise ArgumentError(
