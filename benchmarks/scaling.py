@@ -23,6 +23,10 @@ user wants):
 
   on the box [-1, 1]^n, W of degree 2 in x_1..x_{n-1}, default
   multipliers, n = 4 .. 8, once per cone kind;
+* sparsity (``--sparsity``, not in the default sweeps): the cubic chain,
+  global, n = 6, 8, 10, 12, three ways: a full W, W banded
+  (``metric.sparsity: {bandwidth: 1}``, tridiagonal) and W banded with the
+  chordal decomposition of every condition (``metric.chordal: true``);
 * pvtol: RobustMP's PVTOL with its polynomial stand-ins for sin and cos
   (``benchmarks/pvtol_poly.yaml``: 6 states, W(phi, vx) of degree 4, B-perp
   form, lambda 0.83, condition <= 132.8), at multiplier degrees 0 and 2,
@@ -37,7 +41,7 @@ infeasible, not proved or refused as too large still measures the cost of
 the program.
 
 Run ``python benchmarks/scaling.py [--quick] [--repeats N] [--plot PATH] [--only SWEEP,...]
-[--cones sos,sdsos,dsos]``.
+[--cones sos,sdsos,dsos] [--sparsity]``.
 """
 
 from __future__ import annotations
@@ -70,6 +74,7 @@ __all__ = [
     "plot",
     "pvtol",
     "pvtol_sweep",
+    "sparsity_sweep",
 ]
 
 HERE = Path(__file__).resolve().parent
@@ -77,6 +82,12 @@ DEFAULT_PLOT = HERE / "scaling.png"
 PVTOL_FILE = HERE / "pvtol_poly.yaml"
 CONES = ("sos", "sdsos", "dsos")
 SWEEPS = ("degree", "dimension", "dense", "pvtol")
+#: The chain's metric patterns of the sparsity sweep: label -> synthesis options.
+SPARSITY_VARIANTS = {
+    "full W": {},
+    "banded W": {"sparsity": {"bandwidth": 1}},
+    "banded W + chordal": {"sparsity": {"bandwidth": 1}, "chordal": True},
+}
 
 
 def chain(n: int) -> System:
@@ -191,7 +202,19 @@ def pvtol_sweep(multiplier_degrees=(0, 2), repeats: int = 1, cones=("sos",)) -> 
     return rows
 
 
+def sparsity_sweep(sizes=(6, 8, 10, 12), repeats: int = 1) -> list[dict]:
+    """The cubic chain with a full W, a banded W, and a banded W with chordal conditions."""
+    rows = []
+    for n in sizes:
+        for label, extra in SPARSITY_VARIANTS.items():
+            row = measure_isolated(lambda n=n: (chain(n), {}), repeats, degree=2, **extra)
+            rows.append({"sweep": "sparsity", "cone": "sos", "variant": label, **row})
+    return rows
+
+
 def _label(r: dict) -> str:
+    if r["sweep"] == "sparsity":
+        return f"chain{r['states']}, {r['variant']}"
     if r["sweep"] == "degree":
         return "ccm3 box"
     if r["sweep"] == "pvtol":
@@ -275,6 +298,11 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--cones", default=None, help="comma-separated cone kinds (default: all available)"
     )
+    parser.add_argument(
+        "--sparsity",
+        action="store_true",
+        help="also the chain with full, banded and banded + chordal W (n = 6, 8, 10, 12)",
+    )
     args = parser.parse_args(argv)
     only = [s for s in args.only.split(",") if s]
     unknown = sorted(set(only) - set(SWEEPS))
@@ -301,6 +329,8 @@ def main(argv=None) -> None:
         rows += dense_sweep((3, 4) if args.quick else (4, 5, 6, 7, 8), heavy, cones)
     if "pvtol" in only:
         rows += pvtol_sweep((0,) if args.quick else (0, 2), heavy, cones)
+    if args.sparsity:
+        rows += sparsity_sweep((4, 6) if args.quick else (6, 8, 10, 12), heavy)
     print_table(rows)
     if args.plot:
         print(f"\nplot: {plot(rows, Path(args.plot))}")

@@ -1,6 +1,7 @@
 """Hostile values in the keys this round added: one line, exit 2, nothing written, fast.
 
 Keys: ``parameters``, ``fit_degree``, ``units``, ``metric.cone``,
+``metric.sparsity``, ``metric.chordal``,
 ``metric.extensions.{tube,explicit,invariant}`` and analytic dynamics. Each
 case must be refused by the validator before any fit or solve, with the
 file and the key path in the one line, and leave the output directory
@@ -47,6 +48,22 @@ CASES = [
     ("units", {"th": "x" * 60000}, "units"),
     ("units", ["rad"], "units"),
     ("metric.cone", "psd; drop", "metric.cone"),
+    ("metric.sparsity", {"bandwidth": 10**9}, "metric.sparsity.bandwidth"),
+    ("metric.sparsity", {"bandwidth": -1}, "metric.sparsity.bandwidth"),
+    ("metric.sparsity", {"bandwidth": True}, "metric.sparsity.bandwidth"),
+    ("metric.sparsity", {"bandwidth": "1; rm -rf /"}, "metric.sparsity.bandwidth"),
+    ("metric.sparsity", {"bandwidth": 1, "zeros": []}, "metric.sparsity"),
+    ("metric.sparsity", {}, "metric.sparsity"),
+    ("metric.sparsity", {"band": 1}, "metric.sparsity"),
+    ("metric.sparsity", "banded", "metric.sparsity"),
+    ("metric.sparsity", {"zeros": [["th", "th"]]}, "metric.sparsity.zeros[0]"),
+    ("metric.sparsity", {"zeros": [["th", "u"]]}, "metric.sparsity.zeros[0]"),
+    ("metric.sparsity", {"zeros": [["th", "w", "th"]]}, "metric.sparsity.zeros[0]"),
+    ("metric.sparsity", {"zeros": [[["th"], {"w": 1}]]}, "metric.sparsity.zeros[0]"),
+    ("metric.sparsity", {"zeros": "th,w"}, "metric.sparsity.zeros"),
+    ("metric.sparsity", {"zeros": [["th", "w"]] * 2000}, "metric.sparsity.zeros"),
+    ("metric.chordal", "yes please", "metric.chordal"),
+    ("metric.chordal", 1, "metric.chordal"),
     ("metric.extensions", {"tube": {"nonsense": 1}}, "metric.extensions"),
     ("metric.extensions", {"no_such_extension": {}}, "metric.extensions"),
 ]
