@@ -76,7 +76,9 @@ def resolve_sparsity(value: Any, system: System) -> dict[str, Any] | None:
         return {"bandwidth": int(k)}
     zeros = value["zeros"]
     if isinstance(zeros, str | Mapping) or not isinstance(zeros, Sequence):
-        raise OptionError("sparsity.zeros", f"expected a list of [a, b] pairs, got {_describe(zeros)}")
+        raise OptionError(
+            "sparsity.zeros", f"expected a list of [a, b] pairs, got {_describe(zeros)}"
+        )
     if len(zeros) > n * (n - 1) // 2:
         raise OptionError("sparsity.zeros", f"at most {n * (n - 1) // 2} pairs for {n} states")
     states = system.states
@@ -84,13 +86,19 @@ def resolve_sparsity(value: Any, system: System) -> dict[str, Any] | None:
     for i, pair in enumerate(zeros):
         where = f"sparsity.zeros[{i}]"
         if isinstance(pair, str | Mapping) or not isinstance(pair, Sequence) or len(pair) != 2:
-            raise OptionError(where, f"expected a pair [a, b] of state names, got {_describe(pair)}")
+            raise OptionError(
+                where, f"expected a pair [a, b] of state names, got {_describe(pair)}"
+            )
         names = [p for p in pair if isinstance(p, str) and p in states]
         if len(names) != 2:
-            raise OptionError(where, f"names must be states ({', '.join(states)}), got {_describe(list(pair))}")
+            raise OptionError(
+                where, f"names must be states ({', '.join(states)}), got {_describe(list(pair))}"
+            )
         a, b = sorted(states.index(p) for p in names)
         if a == b:
-            raise OptionError(where, "a diagonal entry of W cannot be zero (W is positive definite)")
+            raise OptionError(
+                where, "a diagonal entry of W cannot be zero (W is positive definite)"
+            )
         pairs.add((a, b))
     return {"zeros": [[states[a], states[b]] for a, b in sorted(pairs)]}
 
