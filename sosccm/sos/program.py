@@ -75,6 +75,10 @@ class SOSConstraint:
         (``gram`` is the first); empty for one block over all of ``y``.
     union_basis : ndarray of int or None
         The basis the clique blocks are padded into.
+    multiplier_cliques : dict of int to (ndarray of int, list of (ndarray of int, GramBlock))
+        Generator ``i`` -> the basis of its multiplier and its clique blocks
+        (each also in ``multipliers`` as ``(i, block)``: ``g_i s_i`` with
+        ``s_i = sum_k s_ik``), for a multiplier split by ``cliques``.
     """
 
     name: str
@@ -89,6 +93,9 @@ class SOSConstraint:
     equality_multipliers: list[tuple[int, Polynomial]] = field(default_factory=list)
     cliques: list[tuple[np.ndarray, GramBlock]] = field(default_factory=list)
     union_basis: np.ndarray | None = None
+    multiplier_cliques: dict[int, tuple[np.ndarray, list[tuple[np.ndarray, GramBlock]]]] = field(
+        default_factory=dict
+    )
 
     @property
     def s0_blocks(self) -> list[GramBlock]:
@@ -468,7 +475,9 @@ class SOSProgram:
             multiplier.
         cliques : sequence of sequence of int, optional
             For a matrix: split ``s_0`` into one Gram block per clique of
-            rows, as in :meth:`add_sos_matrix` (the multipliers stay whole).
+            rows, as in :meth:`add_sos_matrix`, and each multiplier ``s_i``
+            likewise into ``sum_k s_ik`` (several entries ``(i, block)`` in
+            ``multipliers``).
         """
         is_matrix = isinstance(expr, PolyMatrix) or _looks_like_matrix(expr)
         name = self._name(name, "nonneg_on")
@@ -496,6 +505,7 @@ class SOSProgram:
             degree = p.degree
         terms = [target]
         multipliers, eq_multipliers = [], []
+        multiplier_cliques = {}
         needed_g, needed_h, dropped = needed_generators(target, gens, hs)
         # Columns of the domain's variables that the multipliers do not depend on.
         off = [k for k, v in enumerate(dom_vars) if self.indeterminates.index(v) in dropped]
@@ -511,9 +521,20 @@ class SOSProgram:
                 )
                 if mbasis.shape[0] == 0:
                     continue
-            block = self._new_block(dom_vars + aux, mbasis, f"{name}.s{i}")
-            multipliers.append((i, block))
-            terms.append(-(block.polynomial() * g))
+            rows = clique_rows(mbasis, len(aux), cliques) if cliques is not None and aux else []
+            if len(rows) <= 1:
+                block = self._new_block(dom_vars + aux, mbasis, f"{name}.s{i}")
+                multipliers.append((i, block))
+                terms.append(-(block.polynomial() * g))
+                continue
+            # One multiplier per clique: g_i * sum_k s_ik, each s_ik SOS in its clique's y.
+            parts = []
+            for k, r in enumerate(rows):
+                block = self._new_block(dom_vars + aux, mbasis[r], f"{name}.s{i}[{k}]")
+                parts.append((r, block))
+                multipliers.append((i, block))
+                terms.append(-(block.polynomial() * g))
+            multiplier_cliques[i] = (mbasis, parts)
         for j, h in enumerate(hs):
             if j not in needed_h:
                 continue
@@ -527,6 +548,7 @@ class SOSProgram:
             name, expression, certified, aux=aux, basis=basis, cliques=cliques if aux else None
         )
         c.domain, c.generators, c.multipliers = domain, gens, multipliers
+        c.multiplier_cliques = multiplier_cliques
         c.equality_generators, c.equality_multipliers = hs, eq_multipliers
         return c
 

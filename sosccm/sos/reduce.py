@@ -217,8 +217,15 @@ def reduced_bases(face: DiagonalFace, constraints) -> dict[str, np.ndarray] | No
                 keep[rows] |= face.kept(blk)
             if 0 < keep.sum() < keep.size:
                 out[name] = c.union_basis[keep]
+        for i, (basis, parts) in c.multiplier_cliques.items():
+            keep = np.zeros(basis.shape[0], dtype=bool)
+            for rows, blk in parts:
+                keep[rows] |= face.kept(blk)
+            if keep.sum() < keep.size:
+                out[f"{name}.s{i}"] = basis[keep]
         blocks = [] if c.cliques else [(name, c.gram)]
-        for key, block in blocks + [(f"{name}.s{i}", b) for i, b in c.multipliers]:
+        whole = [(f"{name}.s{i}", b) for i, b in c.multipliers if i not in c.multiplier_cliques]
+        for key, block in blocks + whole:
             kept = face.kept_basis(block)
             # An s_0 forced to vanish whole cannot be rebuilt (a constraint
             # needs a basis); it keeps its basis and the solver meets the

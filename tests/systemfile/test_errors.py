@@ -58,7 +58,7 @@ CASES = [
         "metric.lamda",
         "unknown key (did you mean 'lambda'?); allowed keys: degree, depends_on, form, "
         "rho_degree, rho_depends_on, lambda, eps, alpha1, max_condition, objective, cost, "
-        "cost_objective, multiplier_degree, cone, extensions",
+        "cost_objective, multiplier_degree, cone, sparsity, chordal, extensions",
     ),
     (with_("name", "ccm 3"), "name", None),
     # names
