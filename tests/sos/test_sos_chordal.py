@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from sosccm import SOSProgram
+from sosccm import Box, SOSProgram
 from sosccm.errors import ArgumentError
 from sosccm.poly import PolyMatrix
 from sosccm.sos.chordal import chordal_cliques, clique_rows, sparsity_graph
@@ -108,3 +108,26 @@ def test_cliques_must_cover_the_rows_and_stay_in_range():
         clique_rows(basis, 3, [[0, 1]])
     with pytest.raises(ArgumentError, match="indices"):
         clique_rows(basis, 3, [[0, 1, 2, 3]])
+
+
+def test_on_a_box_the_multipliers_split_per_clique_and_the_optimum_stays():
+    # (1 - x^2) I + T - t I >= 0 on [-1, 1]: the minimum is at x = +-1, so
+    # t* = lambda_min(T) = 2 - sqrt 2; the multiplier of 1 - x^2 is y'y.
+    x = sp.symbols("x")
+    out = {}
+    for cliques in (None, [[0, 1], [1, 2]]):
+        prog = SOSProgram([x])
+        t = prog.new_scalar("t")
+        T = [[2, 1, 0], [1, 2, 1], [0, 1, 2]]
+        G = [
+            [(1 - x**2 if i == j else 0) + T[i][j] - (t if i == j else 0) for j in range(3)]
+            for i in range(3)
+        ]
+        c = prog.add_nonneg_on(G, Box([x], [-1], [1]), multiplier_degree=0, cliques=cliques)
+        prog.maximize(t)
+        sol = prog.solve()
+        out[cliques is None] = sol[t]
+        assert len(c.multipliers) == (1 if cliques is None else 2)
+        assert sol.certify().proved
+    assert out[True] == pytest.approx(2 - np.sqrt(2), abs=1e-6)
+    assert out[False] == pytest.approx(out[True], abs=1e-6)
