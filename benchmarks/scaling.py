@@ -24,7 +24,8 @@ user wants):
   on the box [-1, 1]^n, W of degree 2 in x_1..x_{n-1}, default
   multipliers, n = 4 .. 8, once per cone kind;
 * sparsity (``--sparsity``, not in the default sweeps): the cubic chain,
-  global, n = 6, 8, 10, 12, three ways: a full W, W banded
+  global, n = 6, 8, 10, 12, and on the box [-1, 1]^n (multipliers of
+  degree 2), n = 4, 5, three ways: a full W, W banded
   (``metric.sparsity: {bandwidth: 1}``, tridiagonal) and W banded with the
   chordal decomposition of every condition (``metric.chordal: true``);
 * pvtol: RobustMP's PVTOL with its polynomial stand-ins for sin and cos
@@ -62,6 +63,7 @@ from sosccm import Box  # noqa: E402
 from sosccm.ccm import CCMOptions, System  # noqa: E402
 
 __all__ = [
+    "box_chain",
     "CONES",
     "chain",
     "cones_available",
@@ -202,19 +204,36 @@ def pvtol_sweep(multiplier_degrees=(0, 2), repeats: int = 1, cones=("sos",)) -> 
     return rows
 
 
-def sparsity_sweep(sizes=(6, 8, 10, 12), repeats: int = 1) -> list[dict]:
-    """The cubic chain with a full W, a banded W, and a banded W with chordal conditions."""
+def box_chain(n: int) -> System:
+    """The cubic chain on the box [-1, 1]^n (S-procedure multipliers)."""
+    if n < 2:
+        raise ValueError(f"the chain needs n >= 2 states, got {n}")
+    x = sp.symbols(f"x1:{n + 1}")
+    f = [-x[i] - x[i] ** 3 + x[i + 1] for i in range(n - 1)] + [0]
+    B = [[0]] * (n - 1) + [[1]]
+    box = Box(x, [-1] * n, [1] * n)
+    return System(x, [sp.Symbol("u")], f, B, domain=box, name=f"boxchain{n}")
+
+
+def sparsity_sweep(sizes=(6, 8, 10, 12), repeats: int = 1, box_sizes=(4, 5)) -> list[dict]:
+    """The cubic chain (global, and on a box) with a full W, a banded W, and a
+    banded W with chordal conditions."""
     rows = []
-    for n in sizes:
-        for label, extra in SPARSITY_VARIANTS.items():
-            row = measure_isolated(lambda n=n: (chain(n), {}), repeats, degree=2, **extra)
-            rows.append({"sweep": "sparsity", "cone": "sos", "variant": label, **row})
+    for family, make, ns in (("chain", chain, sizes), ("boxchain", box_chain, box_sizes)):
+        for n in ns:
+            for label, extra in SPARSITY_VARIANTS.items():
+                row = measure_isolated(
+                    lambda n=n, make=make: (make(n), {}), repeats, degree=2, **extra
+                )
+                rows.append(
+                    {"sweep": "sparsity", "cone": "sos", "family": family, "variant": label, **row}
+                )
     return rows
 
 
 def _label(r: dict) -> str:
     if r["sweep"] == "sparsity":
-        return f"chain{r['states']}, {r['variant']}"
+        return f"{r['family']}{r['states']}, {r['variant']}"
     if r["sweep"] == "degree":
         return "ccm3 box"
     if r["sweep"] == "pvtol":
@@ -330,7 +349,10 @@ def main(argv=None) -> None:
     if "pvtol" in only:
         rows += pvtol_sweep((0,) if args.quick else (0, 2), heavy, cones)
     if args.sparsity:
-        rows += sparsity_sweep((4, 6) if args.quick else (6, 8, 10, 12), heavy)
+        quick = args.quick
+        rows += sparsity_sweep(
+            (4, 6) if quick else (6, 8, 10, 12), heavy, (3,) if quick else (4, 5)
+        )
     print_table(rows)
     if args.plot:
         print(f"\nplot: {plot(rows, Path(args.plot))}")
