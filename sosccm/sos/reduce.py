@@ -210,17 +210,14 @@ def reduced_bases(face: DiagonalFace, constraints) -> dict[str, np.ndarray] | No
     """
     out = {}
     for name, c in constraints.items():
+        # A chordal split (sosccm.sos.chordal): a monomial of the union basis
+        # stays when any clique block keeps it.
         if c.cliques:
-            # A monomial of s_0 stays when any clique block keeps it.
-            keep = np.zeros(c.union_basis.shape[0], dtype=bool)
-            for rows, blk in c.cliques:
-                keep[rows] |= face.kept(blk)
+            keep = _union_keep(face, c.union_basis, c.cliques)
             if 0 < keep.sum() < keep.size:
                 out[name] = c.union_basis[keep]
         for i, (basis, parts) in c.multiplier_cliques.items():
-            keep = np.zeros(basis.shape[0], dtype=bool)
-            for rows, blk in parts:
-                keep[rows] |= face.kept(blk)
+            keep = _union_keep(face, basis, parts)
             if keep.sum() < keep.size:
                 out[f"{name}.s{i}"] = basis[keep]
         blocks = [] if c.cliques else [(name, c.gram)]
@@ -233,3 +230,10 @@ def reduced_bases(face: DiagonalFace, constraints) -> dict[str, np.ndarray] | No
             if kept.shape[0] < block.size and (kept.shape[0] or key != name):
                 out[key] = kept
     return out or None
+
+
+def _union_keep(face: DiagonalFace, basis: np.ndarray, parts) -> np.ndarray:
+    keep = np.zeros(basis.shape[0], dtype=bool)
+    for rows, blk in parts:
+        keep[rows] |= face.kept(blk)
+    return keep
