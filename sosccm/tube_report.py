@@ -80,14 +80,19 @@ def run_tube_checks(
     """One :class:`~sosccm.runtime.tube.TubeCheck` per (initial state, kind), and the failures.
 
     The initial states default to the reference's (zero initial error); the
-    control period to ``horizon / 2000``. A run that diverges (a sampled
-    loop whose gain is too high for the period, say) is a failure line, not
-    an exception.
+    control period to ``horizon / 2000``. `mode` is one of
+    :data:`sosccm.runtime.tube.TUBE_MODES` (geodesic or min_norm: both
+    enforce the geodesic energy decrease the tube needs). A run that
+    diverges (a sampled loop whose gain is too high for the period, say) is
+    a failure line, not an exception.
     """
     import warnings
 
     from .runtime import CCMController
-    from .runtime.tube import simulate_in_tube
+    from .runtime.tube import TUBE_MODES, simulate_in_tube
+
+    if mode not in TUBE_MODES:
+        raise ValueError(f"mode {mode!r}: the certified tube covers {', '.join(TUBE_MODES)}")
 
     dt = horizon / 2000 if dt is None else dt
     timepts = np.arange(0.0, horizon + 0.5 * dt, dt)

@@ -168,13 +168,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="W_MAX",
         help="apply |w| <= W_MAX through Bw and check the certified tube (modules with "
-        "extension tube; geodesic controller; default x0: on the reference)",
+        "extension tube; --mode geodesic (default) or min_norm; default x0: on the reference)",
     )
     p.add_argument(
         "--disturbance",
-        choices=("adversarial", "random", "both"),
+        choices=("adversarial", "random", "switching", "both", "all"),
         default="both",
-        help="with --disturbance-bound: which disturbance (default both)",
+        help="with --disturbance-bound: which disturbance (default both: adversarial and "
+        "random; all adds switching, the sign-flipping push along the worst direction)",
     )
     _common(p, argparse.SUPPRESS)
     p.set_defaults(handler=simulate)

@@ -457,6 +457,7 @@ def simulate(args, progress: _io.Progress) -> int:
 
 def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
     """``simulate --disturbance-bound W_MAX``: closed loops against the certified tube."""
+    from sosccm.runtime.tube import KINDS, TUBE_MODES
     from sosccm.tube_report import has_tube, plot_tube, run_tube_checks
 
     w_max = args.disturbance_bound
@@ -464,11 +465,19 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         raise UsageError(f"{args.module}: the module carries no certified tube (extension tube)")
     if not 0 <= w_max <= MAX_MAGNITUDE:
         raise UsageError(f"--disturbance-bound must be in [0, {MAX_MAGNITUDE:g}], found {w_max}")
-    if args.mode not in (None, "geodesic"):
-        raise UsageError("--disturbance-bound: the tube is certified for the geodesic controller")
-    kinds = ("adversarial", "random") if args.disturbance == "both" else (args.disturbance,)
-    progress(f"simulating |w| <= {w_max:g} ({', '.join(kinds)}) for {args.horizon:g} s")
-    checks, failures = run_tube_checks(metric, w_max, args.horizon, args.dt, kinds, x0s=x0s)
+    mode = args.mode or "geodesic"
+    if mode not in TUBE_MODES:
+        raise UsageError(
+            f"--disturbance-bound: the tube is certified for the modes {', '.join(TUBE_MODES)} "
+            f"(the feedbacks that enforce the geodesic energy decrease), not {mode}"
+        )
+    kinds = {"both": ("adversarial", "random"), "all": KINDS}.get(
+        args.disturbance, (args.disturbance,)
+    )
+    progress(f"simulating |w| <= {w_max:g} ({', '.join(kinds)}, {mode}) for {args.horizon:g} s")
+    checks, failures = run_tube_checks(
+        metric, w_max, args.horizon, args.dt, kinds, mode=mode, x0s=x0s
+    )
     if checks:
         plot_tube(metric, checks, out)
     runs = [
@@ -488,6 +497,7 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         "module": args.module,
         "verified": bool(metric.VERIFIED),
         "disturbance_bound": w_max,
+        "mode": mode,
         "tube_radius": metric.tube_radius(w_max),
         "state_tube_radii": [float(r) for r in metric.state_tube_radii(w_max)],
         "control_bound": metric.control_bound(w_max),

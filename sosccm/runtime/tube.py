@@ -9,7 +9,18 @@ plant ``x' = f(x) + B(x) u + Bw(x) w`` with ``|w(t)| <= w_max``:
 * ``"adversarial"``: ``w = w_max g / |g|`` with ``g = Bw(x)' M(x) (x - x_ref)``,
   the direction that increases the energy of the straight path to the
   reference fastest (the geodesic's when W is constant), i.e. it pushes
-  along the metric's worst direction at every instant.
+  along the metric's worst direction at every instant (greedy);
+* ``"switching"``: ``w = +-w_max b``, ``b`` the unit disturbance of largest
+  gain ``Bw' M Bw`` at the reference's start, its sign flipping every
+  ``half_period`` seconds (default ``pi / (2 LAMBDA)``). The greedy push
+  settles where the drift balances it, with the error at an angle to
+  ``Bw`` (on TubeMPC at ``-A^-1 B``, cosine 0.47 in the metric); flipping
+  the push swings the error through the tube and reaches further (measured
+  on TubeMPC: 0.58 of the radius against the greedy 0.45).
+
+The tube holds for any feedback that enforces ``dE/dt <= -2 LAMBDA E`` along
+the geodesic for the nominal plant (``TUBE_MODES``): the geodesic
+path-integral law and the min-norm law (``docs/tubes.md``).
 
 The Riemannian distance is measured by the controller's path energy
 (``d <= sqrt(E)``, so the check is conservative) and compared with the
@@ -30,9 +41,18 @@ import numpy as np
 
 from .simulate import TrackingResult, simulate_tracking
 
-__all__ = ["TubeCheck", "simulate_in_tube", "disturbance_law"]
+__all__ = [
+    "KINDS",
+    "TUBE_MODES",
+    "TubeCheck",
+    "check_tube_controller",
+    "disturbance_law",
+    "simulate_in_tube",
+]
 
-KINDS = ("adversarial", "random")
+KINDS = ("adversarial", "random", "switching")
+#: Controller modes the certified tube covers (both enforce the geodesic energy decrease).
+TUBE_MODES = ("geodesic", "min_norm")
 
 
 @dataclass
@@ -77,7 +97,14 @@ class TubeCheck:
 
 
 def disturbance_law(
-    metric: Any, w_max: float, kind: str, reference: Callable, *, hold: float = 0.1, seed: int = 0
+    metric: Any,
+    w_max: float,
+    kind: str,
+    reference: Callable,
+    *,
+    hold: float = 0.1,
+    seed: int = 0,
+    half_period: float | None = None,
 ) -> Callable[[float, np.ndarray], np.ndarray]:
     """``w(t, x)`` with ``|w| <= w_max`` of the given kind (module docstring)."""
     if kind not in KINDS:
@@ -107,7 +134,21 @@ def disturbance_law(
             g, size = np.eye(p)[0], 1.0
         return w_max * g / size
 
-    return random if kind == "random" else adversarial
+    def worst_direction() -> np.ndarray:
+        x_ref = np.asarray(reference(0.0)[0], dtype=float)
+        Bw = np.asarray(metric.Bw(x_ref), dtype=float)
+        gain = Bw.T @ np.asarray(metric.M(x_ref), dtype=float) @ Bw
+        return np.linalg.eigh((gain + gain.T) / 2)[1][:, -1]
+
+    period = np.pi / (2.0 * float(metric.LAMBDA)) if half_period is None else float(half_period)
+    if kind == "switching" and not (np.isfinite(period) and period > 0):
+        raise ValueError(f"half_period must be finite and > 0, found {period}")
+    direction = worst_direction() if kind == "switching" else None
+
+    def switching(t: float, x: np.ndarray) -> np.ndarray:
+        return (w_max if int(t // period) % 2 == 0 else -w_max) * direction
+
+    return {"random": random, "adversarial": adversarial, "switching": switching}[kind]
 
 
 def simulate_in_tube(
@@ -123,6 +164,7 @@ def simulate_in_tube(
     seed: int = 0,
     hold_margin: float = 0.0,
     substeps: int = 4,
+    half_period: float | None = None,
 ) -> TubeCheck:
     """Simulate under a bounded disturbance and check the certified tube.
 
@@ -131,14 +173,17 @@ def simulate_in_tube(
     metric : module
         A generated module with the tube extension (``riemannian_bound``).
     controller : CCMController
-        A path-integral controller (the tube's control bound is proved for it).
+        Mode "geodesic" or "min_norm" (``TUBE_MODES``), the latter at a rate
+        ``>= LAMBDA``: both enforce ``dE/dt <= -2 LAMBDA E`` along the geodesic,
+        which is all the tube needs, and the min-norm correction is never
+        larger than the path integral's, so the control bound covers both.
     reference : Reference
         ``(x_ref, u_ref)`` on `timepts` (e.g. from :func:`generate_reference`).
     x0 : array_like, shape (n,)
     timepts : array_like, shape (T,)
     w_max : float
         ``|w(t)| <= w_max`` (Euclidean norm).
-    kind : {"adversarial", "random"}
+    kind : {"adversarial", "random", "switching"}
     hold : float
         Random disturbances are constant on intervals this long.
     seed : int
@@ -146,6 +191,8 @@ def simulate_in_tube(
         Relative allowance for the zero-order hold of the control.
     substeps : int
         RK4 steps per control period.
+    half_period : float or None
+        Sign period of the switching disturbance; default ``pi / (2 LAMBDA)``.
 
     Returns
     -------
@@ -154,8 +201,11 @@ def simulate_in_tube(
     for name in ("riemannian_bound", "tube_radius", "control_bound"):
         if not callable(getattr(metric, name, None)):
             raise ValueError(f"the metric module has no {name}: it carries no certified tube")
+    check_tube_controller(metric, controller)
     tp = np.asarray(timepts, dtype=float)
-    law = disturbance_law(metric, w_max, kind, reference, hold=hold, seed=seed)
+    law = disturbance_law(
+        metric, w_max, kind, reference, hold=hold, seed=seed, half_period=half_period
+    )
 
     def plant(t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         xdot = np.asarray(metric.f(x), dtype=float) + np.asarray(metric.B(x), dtype=float) @ u
@@ -195,3 +245,27 @@ def simulate_in_tube(
         fraction,
         error_fraction,
     )
+
+
+def check_tube_controller(metric: Any, controller: Any) -> None:
+    """Refuse a CCM controller whose law the certified tube does not cover.
+
+    The tube needs ``dE/dt <= -2 LAMBDA E`` along the geodesic: the
+    geodesic path integral gives it by the CCM condition, the min-norm law
+    enforces it at a rate ``>= LAMBDA``. The line mode (not a geodesic) and
+    the explicit law (its own rate) are not covered. An object without a
+    ``mode`` is the caller's responsibility.
+    """
+    mode = getattr(controller, "mode", None)
+    if mode is None:
+        return
+    if mode not in TUBE_MODES:
+        raise ValueError(
+            f"controller mode {mode!r}: the certified tube covers the modes {', '.join(TUBE_MODES)}"
+        )
+    rate = float(getattr(controller, "rate", metric.LAMBDA))
+    if mode == "min_norm" and rate < float(metric.LAMBDA):
+        raise ValueError(
+            f"min_norm at rate {rate:g} < LAMBDA = {float(metric.LAMBDA):g}: the tube is "
+            "certified for the decrease at LAMBDA"
+        )

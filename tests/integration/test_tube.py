@@ -206,10 +206,39 @@ def test_tube_mpc_example(tmp_path):
         substeps=2, hold_margin=2 * module.LAMBDA * dt,
     )  # fmt: skip
     # Inside the tube, but the matched disturbance meets a high-gain loop
-    # (rho up to 4e2): the distance uses about a third of the tube (measured
-    # 0.31 at t = 0.5 s, Euclidean error 0.17 of the radius).
+    # (rho up to 4e2): the Euclidean error uses 0.17 of the radius.
     assert check_.inside
     assert 0.1 < check_.error_fraction < 0.5
+    # The min-norm law enforces only dE/dt <= -2 lambda E, the tube's premise,
+    # with the least feedback: the same tube holds and the adversary fills it
+    # (measured: greedy push 0.451 of the radius, d 0.570 of d_bar; switching
+    # push 0.575 and 0.734). Its feedback stays below the rho-law's bound.
+    d_bar = np.sqrt(module.W_BW_GAIN) * w / module.LAMBDA
+    runs = {
+        kind: simulate_in_tube(
+            module,
+            CCMController(module, mode="min_norm"),
+            ref,
+            np.zeros(2),
+            tp,
+            w,
+            kind=kind,
+            substeps=2,
+            hold_margin=2 * module.LAMBDA * dt,
+        )  # fmt: skip
+        for kind in ("adversarial", "switching")
+    }
+    assert all(run.inside for run in runs.values())
+    assert 0.40 < runs["adversarial"].error_fraction < 0.5
+    assert runs["adversarial"].distance.max() / d_bar > 0.5
+    assert 0.5 < runs["switching"].error_fraction <= 1.0
+    assert runs["switching"].distance.max() / d_bar > 0.7
+    assert max(r.control_deviation.max() for r in runs.values()) <= module.control_bound(w)
+    with pytest.raises(ValueError, match="covers the modes geodesic, min_norm"):
+        simulate_in_tube(module, CCMController(module, mode="line"), ref, np.zeros(2), tp, w)
+    slow = CCMController(module, mode="min_norm", rate=0.5 * module.LAMBDA)
+    with pytest.raises(ValueError, match="certified for the decrease at LAMBDA"):
+        simulate_in_tube(module, slow, ref, np.zeros(2), tp, w)
 
 
 def test_cli_simulate_with_disturbance_bound(small, capsys):
@@ -222,7 +251,13 @@ def test_cli_simulate_with_disturbance_bound(small, capsys):
     assert all(r["inside"] for r in summary["runs"])
     assert summary["tube_radius"] == pytest.approx(module.tube_radius(0.3))
     assert (out / "tube.png").stat().st_size > 0
-    assert main([*args, "--mode", "min_norm"]) == 2  # the tube is the geodesic controller's
+    # min_norm enforces the geodesic energy decrease the tube needs; line does not.
+    assert main([*args, "--mode", "min_norm", "--disturbance", "all", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["mode"] == "min_norm"
+    assert [r["kind"] for r in summary["runs"]] == ["adversarial", "random", "switching"]
+    assert all(r["inside"] for r in summary["runs"])
+    assert main([*args, "--mode", "line"]) == 2
 
 
 @pytest.mark.slow

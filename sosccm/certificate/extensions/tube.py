@@ -16,7 +16,11 @@ domain, the Riemannian distance to the reference obeys
 ``d(t) <= d(0) exp(-lambda t) + sqrt(beta) w_max / lambda (1 - exp(-lambda t))``,
 
 ``|x - x_ref| <= sqrt(alpha2) d``, ``|x_i - x_ref,i| <= sqrt(s_i) d`` and the
-path-integral feedback ``|u - u_ref| <= 1/2 sqrt(kappa) d``.
+path-integral feedback ``|u - u_ref| <= 1/2 sqrt(kappa) d``. The bounds on
+``d`` need only ``dE/dt <= -2 lambda E`` along the geodesic for the nominal
+plant, so they hold for the min-norm law at rate lambda too, whose
+correction is at most the path integral's (a feasible point of its QP), so
+the control bound does as well.
 """
 
 from __future__ import annotations
@@ -145,8 +149,9 @@ class Tube(Extension):
             "Extension tube, on the domain:",
             "    [[W, Bw], [Bw', W_BW_GAIN I]] >= 0,  [[W, rho B], [rho B', CONTROL_GAIN I]] >= 0,",
             "    W_ii <= W_DIAGONAL_BOUNDS[i];",
-            "so for |w| <= w_max, while x stays in the domain, with the continuous-time",
-            "geodesic feedback: d(t) <= riemannian_bound(t, d(0), w_max), i.e.",
+            "so for |w| <= w_max, while x stays in the domain, with a continuous-time",
+            "feedback that enforces dE/dt <= -2 LAMBDA E along the geodesic (the geodesic",
+            "path integral, or min_norm at rate LAMBDA): d(t) <= riemannian_bound(t, d(0), w_max), i.e.",
             "d0 e^(-LAMBDA t) + sqrt(W_BW_GAIN) w_max / LAMBDA (1 - e^(-LAMBDA t)),",
             "|x - x_ref| <= sqrt(ALPHA2) d, |x_i - x_ref,i| <= sqrt(W_DIAGONAL_BOUNDS[i]) d",
             "and |u - u_ref| <= 1/2 sqrt(CONTROL_GAIN) d.",
