@@ -201,6 +201,8 @@ class SystemSpec:
         by ``==``.
     fit_degree : int
         Total degree of the polynomial fits of non-polynomial terms of f.
+    disturbance_fit_degree : int or None
+        Total degree of the fits of a non-polynomial Bw (None: `fit_degree`).
     """
 
     name: str
@@ -216,6 +218,7 @@ class SystemSpec:
     units: dict[str, str] = field(default_factory=dict)
     source: str = field(default="<dict>", compare=False)
     fit_degree: int = DEFAULT_FIT_DEGREE
+    disturbance_fit_degree: int | None = None
 
     @property
     def nstates(self) -> int:
@@ -238,6 +241,7 @@ class SystemSpec:
             domain=self.domain,
             name=self.name,
             fit_degree=self.fit_degree,
+            Bw_fit_degree=self.disturbance_fit_degree,
         )
 
     def to_options(self, **overrides: Any) -> CCMOptions:
@@ -508,6 +512,7 @@ SECTION_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "description",
             "parameters",
             "fit_degree",
+            "disturbance_fit_degree",
             "inputs",
             "input_matrix",
             "disturbance_matrix",
@@ -722,7 +727,10 @@ class _Parser:
         cols: int | None,
         states: Mapping[str, sympy.Symbol],
         inputs: Sequence[str],
+        analytic: bool = False,
     ) -> sympy.ImmutableMatrix:
+        """A matrix of polynomial entries (or, if `analytic`, sin/cos/exp of polynomials too)."""
+        read = self.analytic if analytic else self.expression
         items = self.list(value, where)
         if len(items) != rows:
             raise self.error(where, f"expected {rows} rows (one per state), got {len(items)}")
@@ -739,10 +747,7 @@ class _Parser:
                     row_where, f"expected {cols} entries (as in row 0), got {len(entries)}"
                 )
             parsed.append(
-                [
-                    self.expression(v, _join(row_where, j), states, inputs)
-                    for j, v in enumerate(entries)
-                ]
+                [read(v, _join(row_where, j), states, inputs) for j, v in enumerate(entries)]
             )
         return sympy.ImmutableMatrix(rows, cols or 0, [e for row in parsed for e in row])
 
@@ -816,6 +821,9 @@ class _Parser:
             except ExpressionError as exc:
                 raise self.error(exc.where, exc.problem) from None
         fit_degree = self.fit_degree(data.get("fit_degree", DEFAULT_FIT_DEGREE))
+        bw_degree = data.get("disturbance_fit_degree")
+        if bw_degree is not None:
+            bw_degree = self.fit_degree(bw_degree, "disturbance_fit_degree")
 
         f = self.dynamics(data["dynamics"], states, input_names)
         B = self.input_matrix(data, states, input_names)
@@ -823,7 +831,7 @@ class _Parser:
         self.inputs = input_names
         domain = self.domain(data.get("domain"), states)
         self.domain_extent(domain, data.get("domain"))
-        self.analytic_domain(f, domain, state_names)
+        self.analytic_domain(f, domain, state_names, Bw)
         try:
             system = System(
                 tuple(states.values()),
@@ -834,6 +842,7 @@ class _Parser:
                 domain=domain,
                 name=name,
                 fit_degree=fit_degree,
+                Bw_fit_degree=bw_degree,
             )
         except SOSCCMError as exc:
             raise self.error("", str(exc)) from None
@@ -856,19 +865,31 @@ class _Parser:
             units=units,
             source=self.source,
             fit_degree=fit_degree,
+            disturbance_fit_degree=bw_degree,
         )
 
-    def fit_degree(self, value: object) -> int:
-        """``fit_degree``: the total degree of the polynomial fits of sin, cos and exp terms."""
+    def fit_degree(self, value: object, where: str = "fit_degree") -> int:
+        """``fit_degree`` (or `where`): the total degree of the fits of sin, cos and exp terms."""
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 12:
-            raise self.error("fit_degree", f"expected an integer in 1..12, got {_kind(value)}")
+            raise self.error(where, f"expected an integer in 1..12, got {_kind(value)}")
         return value
 
     def analytic_domain(
-        self, f: Sequence[sympy.Expr], domain: Domain, state_names: Sequence[str]
+        self,
+        f: Sequence[sympy.Expr],
+        domain: Domain,
+        state_names: Sequence[str],
+        Bw: sympy.ImmutableMatrix | None = None,
     ) -> None:
-        """Non-polynomial dynamics need a box: the fits' remainders are bounded on it."""
-        for name, fi in zip(state_names, f, strict=True):
+        """Non-polynomial dynamics or Bw need a box: the fits' remainders are bounded on it."""
+        named = [(f"dynamics.{name}", fi) for name, fi in zip(state_names, f, strict=True)]
+        if Bw is not None:
+            named += [
+                (f"disturbance_matrix[{i}][{j}]", Bw[i, j])
+                for i in range(Bw.rows)
+                for j in range(Bw.cols)
+            ]
+        for name, fi in named:
             calls = sorted(
                 {str(a.func) for a in fi.atoms(sympy.sin, sympy.cos, sympy.exp)}
                 | ({"pi"} if fi.atoms(sympy.NumberSymbol) else set())
@@ -877,7 +898,7 @@ class _Parser:
                 what = "the global problem" if domain.kind == "global" else f"a {domain.kind}"
                 raise self.error(
                     "domain",
-                    f"dynamics.{name} uses {', '.join(calls)}: non-polynomial dynamics are "
+                    f"{name} uses {', '.join(calls)}: non-polynomial dynamics are "
                     "replaced by polynomial fits with remainders bounded on a compact box; "
                     f"give domain.box, not {what}",
                 )
@@ -931,7 +952,11 @@ class _Parser:
     def disturbance_matrix(
         self, value: object, states: Mapping[str, sympy.Symbol], inputs: Sequence[str]
     ) -> sympy.ImmutableMatrix | None:
-        """``Bw(x)``: n rows of 1 to MAX_DISTURBANCES polynomial entries, as input_matrix."""
+        """``Bw(x)``: n rows of 1 to MAX_DISTURBANCES entries, polynomials or sin/cos/exp of them.
+
+        A non-polynomial Bw needs a box domain (checked by :meth:`analytic_domain`):
+        it is fitted there, and the tube's gain carries the fit's remainder.
+        """
         if value is None:
             return None
         where = "disturbance_matrix"
@@ -941,7 +966,7 @@ class _Parser:
                 _join(where, 0),
                 f"{len(rows[0])} disturbance inputs; at most {MAX_DISTURBANCES} are supported",
             )
-        return self.expr_matrix(rows, where, len(states), None, states, inputs)
+        return self.expr_matrix(rows, where, len(states), None, states, inputs, analytic=True)
 
     def domain_extent(self, domain: Domain, value: object) -> None:
         """Refuse a domain beyond +-MAX_MAGNITUDE or narrower than MIN_RELATIVE_WIDTH.
@@ -1236,6 +1261,8 @@ def _spec_to_dict(spec: SystemSpec) -> dict[str, Any]:
         out["description"] = spec.description
     if spec.fit_degree != DEFAULT_FIT_DEGREE:
         out["fit_degree"] = spec.fit_degree
+    if spec.disturbance_fit_degree is not None:
+        out["disturbance_fit_degree"] = spec.disturbance_fit_degree
     if spec.inputs:
         out["input_matrix"] = matrix(spec.B)
     if spec.Bw is not None:

@@ -43,7 +43,14 @@ from ..errors import PolynomialError
 from .expression_tree import sympy_to_tree
 from .taylor import sup_abs_bound
 
-__all__ = ["DEFAULT_FIT_DEGREE", "EntryBound", "RemainderModel", "polynomial_model"]
+__all__ = [
+    "DEFAULT_FIT_DEGREE",
+    "EntryBound",
+    "FittedMatrix",
+    "RemainderModel",
+    "fit_matrix",
+    "polynomial_model",
+]
 
 #: Default total degree of each Chebyshev fit.
 DEFAULT_FIT_DEGREE = 6
@@ -194,6 +201,96 @@ def polynomial_model(
         d=tuple(d),
         D=tuple(tuple(row) for row in D),
         entries=tuple(entries),
+        seconds=time.perf_counter() - start,
+    )
+
+
+@dataclass(frozen=True)
+class FittedMatrix:
+    """Polynomial fits of a non-polynomial matrix (e.g. ``Bw(x)``) and their value remainders.
+
+    Only values are bounded, ``|T_ij - P_ij| <= e_ij`` on the box (no
+    derivative): the tube's disturbance gain needs nothing else.
+
+    Attributes
+    ----------
+    states : tuple of str
+    box : tuple of (Fraction, Fraction)
+    degree : int
+        Total degree of each Chebyshev fit.
+    true : tuple of tuple of sympy.Expr
+        The true entries ``T_ij``, ``rows x cols``.
+    fits : tuple of tuple of sympy.Expr
+        The fitted polynomials ``P_ij`` (exact rational coefficients).
+    bounds : tuple of tuple of Fraction
+        Stored ``e_ij >= sup_box |T_ij - P_ij|`` (0 where ``T_ij = P_ij``).
+    entries : tuple of EntryBound
+        The rigorous enclosures behind the non-zero bounds.
+    seconds : float
+    """
+
+    states: tuple[str, ...]
+    box: tuple[tuple[Fraction, Fraction], ...]
+    degree: int
+    true: tuple[tuple[sympy.Expr, ...], ...]
+    fits: tuple[tuple[sympy.Expr, ...], ...]
+    bounds: tuple[tuple[Fraction, ...], ...]
+    entries: tuple[EntryBound, ...]
+    seconds: float
+
+    def exact_fits(self) -> tuple[tuple[ExactPolynomial, ...], ...]:
+        """The fits as certificate polynomials in :attr:`states`."""
+        return tuple(tuple(_exact_polynomial(p, self.states) for p in row) for row in self.fits)
+
+    def true_trees(self) -> tuple[tuple[ExpressionTree, ...], ...]:
+        """The true entries as certificate expression trees."""
+        return tuple(
+            tuple(
+                sympy_to_tree(t, self.states, where=f"[{i}][{j}]") for j, t in enumerate(row)
+            )
+            for i, row in enumerate(self.true)
+        )
+
+
+def fit_matrix(
+    entries: Sequence[Sequence[sympy.Expr]],
+    states: Sequence[sympy.Symbol],
+    box: Sequence[tuple[Fraction, Fraction]],
+    *,
+    degree: int = DEFAULT_FIT_DEGREE,
+    slack: Fraction = DEFAULT_SLACK,
+    rtol: float = 0.02,
+    max_boxes: int = 4000,
+) -> FittedMatrix:
+    """Fit each entry of a matrix as :func:`polynomial_model` fits f, bounding values only.
+
+    Same fits (Chebyshev interpolants of the non-polynomial factors, exact
+    rational coefficients), same rigorous enclosures (Taylor models with
+    bisection) and the same stored slack; polynomial entries are kept
+    exactly, with bound 0.
+    """
+    start = time.perf_counter()
+    states = tuple(states)
+    box = tuple((Fraction(a), Fraction(b)) for a, b in box)
+    rows = [list(row) for row in entries]
+    _check_arguments(rows, states, box, degree)  # one row per state
+    fits = tuple(tuple(_fit_component(t, states, box, degree) for t in row) for row in rows)
+    found: list[EntryBound] = []
+    bounds = tuple(
+        tuple(
+            _bound(f"[{i}][{j}]", t - p, states, box, slack, rtol, max_boxes, found)
+            for j, (t, p) in enumerate(zip(row, fitted, strict=True))
+        )
+        for i, (row, fitted) in enumerate(zip(rows, fits, strict=True))
+    )
+    return FittedMatrix(
+        states=tuple(str(s) for s in states),
+        box=box,
+        degree=degree,
+        true=tuple(tuple(row) for row in rows),
+        fits=fits,
+        bounds=bounds,
+        entries=tuple(found),
         seconds=time.perf_counter() - start,
     )
 

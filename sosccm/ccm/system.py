@@ -22,7 +22,13 @@ from ..limits import (
     domain_extent_problem,
 )
 from ..poly import PolyMatrix, Polynomial, from_sympy, jacobian, to_sympy
-from .remainder import DEFAULT_FIT_DEGREE, RemainderModel, polynomial_model
+from .remainder import (
+    DEFAULT_FIT_DEGREE,
+    FittedMatrix,
+    RemainderModel,
+    fit_matrix,
+    polynomial_model,
+)
 
 __all__ = ["System"]
 
@@ -101,7 +107,9 @@ class System:
     B : array_like, shape (n, m)
         Input matrix: numbers or polynomial expressions in the states.
     Bw : array_like, shape (n, p), optional
-        Disturbance input matrix.
+        Disturbance input matrix: polynomial, or with ``sin``, ``cos``,
+        ``exp``, ``pi`` (sympy) on a box domain, then fitted like `f` (the
+        tube's disturbance gain carries the fit's remainder).
     domain : Domain, optional
         Where the metric must be certified: a :class:`~sosccm.Box`,
         :class:`~sosccm.Ellipsoid`, ``Ball`` or
@@ -110,6 +118,10 @@ class System:
     fit_degree : int, optional
         Total degree of the Chebyshev fits of non-polynomial terms of `f`
         (default 6; see ``docs/nonpolynomial.md``).
+    Bw_fit_degree : int or None, optional
+        The same for `Bw` (default: `fit_degree`). Keep it low: the tube's
+        ``[[W, Bw], [Bw', beta I]]`` must be SOS, so Bw's degree is limited
+        by W's and the multipliers' (``docs/tubes.md``).
 
     Attributes
     ----------
@@ -119,6 +131,10 @@ class System:
         has ``sin``, ``cos``, ``exp`` or ``pi`` terms, their polynomial fits.
     B : PolyMatrix, shape (n, m)
     Bw : PolyMatrix or None
+        The polynomial Bw the SOS program uses (the fit of a non-polynomial one).
+    Bw_model : FittedMatrix or None
+        For non-polynomial `Bw`: the true entries, the fits and the rigorous
+        bounds ``|Bw - Bw_p| <= e`` entrywise on the box.
     domain : Domain or None
     name : str
     model : RemainderModel or None
@@ -136,6 +152,7 @@ class System:
     domain: Domain | None
     name: str
     model: RemainderModel | None
+    Bw_model: FittedMatrix | None
 
     def __init__(
         self,
@@ -147,6 +164,7 @@ class System:
         domain: Domain | None = None,
         name: str = "system",
         fit_degree: int = DEFAULT_FIT_DEGREE,
+        Bw_fit_degree: int | None = None,
     ):
         xs = _names(states, "state")
         us = _names(inputs, "input")
@@ -193,6 +211,11 @@ class System:
             )
             if Bm.shape[1]:
                 raise DimensionError("System: B has columns but no inputs are declared")
+        Bw_model = None
+        if Bw is not None and any(_is_analytic(e) for e in _entries(Bw)):
+            degree = fit_degree if Bw_fit_degree is None else Bw_fit_degree
+            Bw_model = _bw_model(Bw, xs, domain, degree)
+            Bw = [list(row) for row in Bw_model.fits]
         Bwm = None if Bw is None else _matrix(Bw, xs, len(xs), "Bw")
         if domain is not None:
             if not isinstance(domain, Domain):
@@ -213,6 +236,7 @@ class System:
             ("domain", domain),
             ("name", _system_name(name)),
             ("model", model),
+            ("Bw_model", Bw_model),
         ]:
             object.__setattr__(self, key, value)
 
@@ -354,33 +378,71 @@ def _is_analytic(value: Any) -> bool:
     return bool(value.atoms(sympy.sin, sympy.cos, sympy.exp, sympy.NumberSymbol))
 
 
+def _fit_box(what: str, xs, domain: Domain | None, degree: int):
+    """The exact box of `domain`, for fitting `what`; refuses other domains and bad degrees."""
+    if not isinstance(domain, Box):
+        where = "no domain (the global problem)" if domain is None else f"a {domain.kind} domain"
+        raise DimensionError(
+            f"System: {what} has sin, cos, exp or pi terms, which are replaced by polynomial "
+            f"fits with rigorous remainders on a box; give a box domain, not {where}"
+        )
+    if isinstance(degree, bool) or not isinstance(degree, int) or not 1 <= degree <= 12:
+        raise DimensionError(f"System: fit_degree must be an integer in 1..12, got {degree!r}")
+    return tuple(
+        (Fraction(lo), Fraction(hi)) for lo, hi in zip(domain.lower, domain.upper, strict=True)
+    )
+
+
+def _state_expression(value: Any, xs: tuple[str, ...], where: str) -> sympy.Expr:
+    """`value` as a sympy expression in the state symbols (by name)."""
+    if isinstance(value, Polynomial):
+        value = to_sympy(value)
+    expr = sympy.sympify(value)
+    expr = expr.subs({s: sympy.Symbol(str(s)) for s in expr.free_symbols})
+    unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in xs)
+    if unknown:
+        raise PolynomialError(f"System: {where} uses {', '.join(unknown)}, not a state")
+    return expr
+
+
 def _remainder_model(
     f: Sequence[Any], xs: tuple[str, ...], domain: Domain | None, degree: int
 ) -> RemainderModel:
     """Fit the non-polynomial terms of `f` on the box `domain` (see :mod:`.remainder`)."""
-    if not isinstance(domain, Box):
-        what = "no domain (the global problem)" if domain is None else f"a {domain.kind} domain"
-        raise DimensionError(
-            "System: f has sin, cos, exp or pi terms, which are replaced by polynomial fits "
-            f"with rigorous remainders on a box; give a box domain, not {what}"
-        )
-    if isinstance(degree, bool) or not isinstance(degree, int) or not 1 <= degree <= 12:
-        raise DimensionError(f"System: fit_degree must be an integer in 1..12, got {degree!r}")
+    box = _fit_box("f", xs, domain, degree)
     symbols = tuple(sympy.Symbol(x) for x in xs)
-    exprs = []
-    for i, fi in enumerate(f):
-        if isinstance(fi, Polynomial):
-            fi = to_sympy(fi)
-        expr = sympy.sympify(fi)
-        expr = expr.subs({s: sympy.Symbol(str(s)) for s in expr.free_symbols})
-        unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in xs)
-        if unknown:
-            raise PolynomialError(f"System: f[{xs[i]}] uses {', '.join(unknown)}, not a state")
-        exprs.append(expr)
-    box = tuple(
-        (Fraction(lo), Fraction(hi)) for lo, hi in zip(domain.lower, domain.upper, strict=True)
-    )
+    exprs = [_state_expression(fi, xs, f"f[{xs[i]}]") for i, fi in enumerate(f)]
     return polynomial_model(exprs, symbols, box, degree=degree)
+
+
+def _entries(value: Any) -> list[Any]:
+    """The entries of a matrix-like value (nested sequences, sympy or numpy matrices)."""
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    out: list[Any] = []
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list | tuple):
+            stack.extend(item)
+        else:
+            out.append(item)
+    return out
+
+
+def _bw_model(Bw: Any, xs: tuple[str, ...], domain: Domain | None, degree: int) -> FittedMatrix:
+    """Fit a non-polynomial disturbance matrix on the box `domain` (values only)."""
+    box = _fit_box("Bw", xs, domain, degree)
+    if hasattr(Bw, "tolist"):
+        Bw = Bw.tolist()
+    rows = [list(r) if isinstance(r, list | tuple) else [r] for r in Bw]
+    if len(rows) != len(xs) or len({len(r) for r in rows}) != 1 or not rows[0]:
+        raise DimensionError(f"System: Bw must have {len(xs)} rows of the same length")
+    exprs = [
+        [_state_expression(e, xs, f"Bw[{i},{j}]") for j, e in enumerate(row)]
+        for i, row in enumerate(rows)
+    ]
+    return fit_matrix(exprs, tuple(sympy.Symbol(x) for x in xs), box, degree=degree)
 
 
 def _real_matrix(value: Any, where: str, what: str) -> np.ndarray:

@@ -45,6 +45,7 @@ from sosccm.exact.poly import Poly, add, const, diff, from_exact, mul, scale
 __all__ = [
     "RemainderEntry",
     "RemainderReport",
+    "check_entry_bounds",
     "check_remainders",
     "differentiate",
     "true_drift",
@@ -191,6 +192,68 @@ def check_remainders(
                 )
             for name, tree, poly, claimed in targets:
                 entry = _check_entry(name, tree, poly, box, claimed, max_boxes)
+                if entry is None:
+                    exact_zero += 1
+                else:
+                    entries.append(entry)
+    failed = [e for e in entries if not e.ok]
+    message = (
+        f"{failed[0].name}: {failed[0].message}"
+        if failed
+        else f"{len(entries)} remainder bounds confirmed, {exact_zero} exactly zero"
+    )
+    return RemainderReport(
+        ok=not failed,
+        entries=tuple(entries),
+        exact_zero=exact_zero,
+        seconds=time.perf_counter() - start,
+        message=message,
+    )
+
+
+def check_entry_bounds(
+    trees: Sequence[Sequence[ExpressionTree]],
+    fits: Sequence[Sequence[ExactPolynomial]],
+    box: Sequence[tuple[Fraction, Fraction]],
+    bounds: Sequence[Sequence[Fraction]],
+    *,
+    max_boxes: int = MAX_BOXES,
+) -> RemainderReport:
+    """Check ``|T_ij - P_ij| <= e_ij`` on a box for a matrix of trees and fits (values only).
+
+    The same models and bisection as :func:`check_remainders`, without the
+    derivatives: for a fitted matrix such as a non-polynomial ``Bw``.
+
+    Raises
+    ------
+    CertificateError
+        If the shapes disagree, a bound is negative, a tree uses a variable
+        outside the box, or the box is empty.
+    """
+    start = time.perf_counter()
+    n = len(box)
+    shape = [len(row) for row in trees]
+    if (
+        len(fits) != len(trees)
+        or len(bounds) != len(trees)
+        or any(len(f) != k or len(b) != k for f, b, k in zip(fits, bounds, shape, strict=True))
+    ):
+        raise CertificateError("remainder: the trees, fits and bounds must have one shape")
+    for k, (lo, hi) in enumerate(box):
+        if not lo < hi:
+            raise CertificateError(f"remainder: box[{k}] is empty or a point")
+    entries: list[RemainderEntry] = []
+    exact_zero = 0
+    with flint.ctx.workprec(PRECISION):
+        for i, row in enumerate(trees):
+            for j, tree in enumerate(row):
+                claimed = Fraction(bounds[i][j])
+                if claimed < 0:
+                    raise CertificateError(f"remainder: bound [{i}][{j}] is negative")
+                if fits[i][j].nvars != n or any(v >= n for v in _tree_indices(tree)):
+                    raise CertificateError(f"remainder: entry [{i}][{j}] is not in {n} variables")
+                poly = from_exact(fits[i][j])
+                entry = _check_entry(f"[{i}][{j}]", tree, poly, box, claimed, max_boxes)
                 if entry is None:
                     exact_zero += 1
                 else:

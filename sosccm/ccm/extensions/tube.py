@@ -9,7 +9,10 @@ scaled domain (``x = c + H z``, ``W_z = H^-1 W_x H^-1``, ``B_z = H^-1 B``,
 * ``tube_control``: ``[[W_z, rho B_z], [rho B_z', kappa I]] >= 0`` (same T);
 * ``tube_state_<i>``: ``(s_i - W_x,ii) / h_i^2 >= 0`` (``T = [[1 / h_i]]``),
 
-linear in (W, rho, beta, kappa, s). Objective ``tube`` puts beta and
+linear in (W, rho, beta, kappa, s). For a non-polynomial Bw
+(``System.Bw_model``) the conditions use its polynomial fit, and the
+certificate's beta is the true gain derived from the fit's
+(:func:`true_gain`, ``docs/tubes.md``). Objective ``tube`` puts beta and
 ``tube_disturbance`` into the main program and minimises beta
 (:mod:`sosccm.ccm.objectives.tube`). Whatever the objective, the
 certificate's bounds come from :meth:`TubeSynthesis.tighten`: with (W, rho)
@@ -21,7 +24,9 @@ records).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -32,7 +37,7 @@ from ...poly import PolyMatrix, Polynomial, as_polynomial
 from ...sos import SOSProgram
 from .base import SynthesisExtension, register
 
-__all__ = ["TubeSynthesis", "ROUND_UP", "TIGHTEN_SLACK"]
+__all__ = ["TubeSynthesis", "ROUND_UP", "TIGHTEN_SLACK", "norm_bound", "sqrt_up", "true_gain"]
 
 #: Relative slack added to the solver's beta, kappa, s_i in the certificate.
 ROUND_UP = 1e-9
@@ -275,12 +280,51 @@ class TubeSynthesis(SynthesisExtension):
         def up(value: float) -> float:
             return float(np.nextafter(max(value, 0.0) * (1 + ROUND_UP), np.inf))
 
-        return {
+        out: dict[str, Any] = {
             "beta": up(values[0]),
             "kappa": up(values[1]),
             "state_bounds": tuple(up(v) for v in values[2:]),
             "disturbances": int(program.system.Bw.shape[1]),
         }
+        model = program.system.Bw_model
+        if model is not None:
+            alpha1 = program.alpha1
+            alpha1 = float(alpha1 if isinstance(alpha1, int | float) else solution[alpha1])
+            norm = norm_bound(model.bounds)
+            out["disturbance_fit"] = {
+                "beta_fit": out["beta"],
+                "fit_degree": model.degree,
+                "true_Bw": model.true_trees(),
+                "bounds": model.bounds,
+                "norm": norm,
+            }
+            out["beta"] = up(float(true_gain(Fraction(out["beta"]), norm, Fraction(alpha1))))
+        return out
+
+
+def sqrt_up(q: Fraction, bits: int = 64) -> Fraction:
+    """A rational ``>= sqrt(q)`` within ``2^-bits`` (``q >= 0``)."""
+    scale = 1 << bits
+    root = math.isqrt(math.ceil(q * scale * scale))
+    return Fraction(root + 1, scale)
+
+
+def norm_bound(bounds: tuple[tuple[Fraction, ...], ...]) -> Fraction:
+    """A short decimal ``>= ||e||_F`` (4 significant digits), hence ``>= ||E||_2`` for ``|E| <= e``."""
+    value = sqrt_up(sum((v * v for row in bounds for v in row), Fraction(0)))
+    if value == 0:
+        return Fraction(0)
+    scale = Fraction(10) ** (math.floor(math.log10(value)) - 3)
+    return math.ceil(value / scale) * scale
+
+
+def true_gain(beta_fit: Fraction, norm: Fraction, alpha1: Fraction) -> Fraction:
+    """An exact ``>= (sqrt(beta_fit) + norm / sqrt(alpha1))^2``: the true Bw's gain bound.
+
+    ``||M^(1/2) Bw|| <= ||M^(1/2) Bw_p|| + ||M^(1/2)|| ||Bw - Bw_p|| <=
+    sqrt(beta_fit) + norm / sqrt(alpha1)``, as ``W >= alpha1 I``.
+    """
+    return (sqrt_up(beta_fit) + norm * sqrt_up(1 / alpha1)) ** 2
 
 
 register(TubeSynthesis())

@@ -21,6 +21,15 @@ path-integral feedback ``|u - u_ref| <= 1/2 sqrt(kappa) d``. The bounds on
 plant, so they hold for the min-norm law at rate lambda too, whose
 correction is at most the path integral's (a feasible point of its QP), so
 the control bound does as well.
+
+A non-polynomial ``Bw`` (``cos phi`` for PVTOL) adds ``disturbance_fit``: the
+certificate's ``system.Bw`` is then a polynomial fit ``Bw_p`` of the true
+``Bw_t`` (trees ``true_Bw``, row-major) on the box, with entrywise bounds
+``|Bw_t - Bw_p| <= e`` and ``norm >= ||e||_F``; ``tube_disturbance`` is claimed
+for ``Bw_p`` with corner ``beta_fit``, and the true gain follows from
+``||M^(1/2) Bw_t|| <= ||M^(1/2) Bw_p|| + ||M^(1/2)|| ||Bw_t - Bw_p|| <=
+sqrt(beta_fit) + norm / sqrt(alpha1)`` (``W >= alpha1 I``, and ``||E||_2 <=
+|| |E| ||_2 <= ||e||_F``): ``beta >= (sqrt(beta_fit) + norm / sqrt(alpha1))^2``.
 """
 
 from __future__ import annotations
@@ -30,12 +39,14 @@ from collections.abc import Mapping
 from fractions import Fraction
 from typing import Any
 
+from sosccm.certificate.expression import trees_from_json
 from sosccm.certificate.extensions.base import Extension, register
-from sosccm.certificate.jsonpath import join, number_list, only_keys, require
+from sosccm.certificate.extensions.remainder import tree_source
+from sosccm.certificate.jsonpath import join, number_list, number_matrix, only_keys, require
 from sosccm.certificate.numbers import format_number, parse_number
 from sosccm.errors import CertificateError
 
-__all__ = ["Tube", "DISTURBANCE", "CONTROL", "STATE_PREFIX", "upper_float"]
+__all__ = ["Tube", "DISTURBANCE", "CONTROL", "STATE_PREFIX", "disturbance_corner", "upper_float"]
 
 DISTURBANCE = "tube_disturbance"
 CONTROL = "tube_control"
@@ -52,6 +63,36 @@ def upper_float(x: Fraction) -> float:
     return f if Fraction(f) >= x else math.nextafter(f, math.inf)
 
 
+def disturbance_corner(fields: Mapping[str, Any]) -> Fraction:
+    """The corner of ``tube_disturbance``: ``beta``, or ``beta_fit`` for a fitted Bw."""
+    fit = fields.get("disturbance_fit")
+    return fields["beta"] if fit is None else fit["beta_fit"]
+
+
+def _read_fit(data: Any, n: int, p: int, where: str) -> dict[str, Any]:
+    """``disturbance_fit``: the true Bw's trees, the fit's bounds and the fit's gain."""
+    if not isinstance(data, Mapping):
+        raise CertificateError(f"{where}: expected an object")
+    only_keys(data, ("beta_fit", "fit_degree", "true_Bw", "bounds", "norm"), where)
+    trees = trees_from_json(require(data, "true_Bw", where), n, join(where, "true_Bw"), n * p)
+    degree = require(data, "fit_degree", where)
+    if isinstance(degree, bool) or not isinstance(degree, int) or not 0 <= degree <= 100:
+        raise CertificateError(f"{join(where, 'fit_degree')}: expected an integer in 0..100")
+    bounds = number_matrix(require(data, "bounds", where), join(where, "bounds"), n, p)
+    if any(v < 0 for row in bounds for v in row):
+        raise CertificateError(f"{join(where, 'bounds')}: bounds must be >= 0")
+    out: dict[str, Any] = {"fit_degree": degree, "bounds": bounds}
+    out["true_Bw"] = tuple(tuple(trees[i * p : (i + 1) * p]) for i in range(n))
+    for key in ("beta_fit", "norm"):
+        value = parse_number(require(data, key, where), join(where, key))
+        if value < 0 or (key == "beta_fit" and value == 0):
+            raise CertificateError(
+                f"{join(where, key)}: must be {'> 0' if key == 'beta_fit' else '>= 0'}"
+            )
+        out[key] = value
+    return out
+
+
 class Tube(Extension):
     """The disturbance tube and control bound of the rho form (module docstring)."""
 
@@ -60,7 +101,7 @@ class Tube(Extension):
 
     def read(self, data: Mapping[str, Any], cert_shape: tuple[int, int], where: str) -> dict:
         n, m = cert_shape
-        only_keys(data, ("beta", "kappa", "state_bounds", "disturbances"), where)
+        only_keys(data, ("beta", "kappa", "state_bounds", "disturbances", "disturbance_fit"), where)
         out: dict[str, Any] = {}
         for key in ("beta", "kappa"):
             value = parse_number(require(data, key, where), join(where, key))
@@ -77,17 +118,31 @@ class Tube(Extension):
                 f"{join(where, 'disturbances')}: expected an integer in 1..{MAX_DISTURBANCES}"
             )
         out["disturbances"] = p
+        if data.get("disturbance_fit") is not None:
+            out["disturbance_fit"] = _read_fit(
+                data["disturbance_fit"], n, p, join(where, "disturbance_fit")
+            )
         if m == 0:
             raise CertificateError(f"{where}: the control bound needs inputs")
         return out
 
     def write(self, fields: Mapping[str, Any]) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "beta": format_number(fields["beta"]),
             "kappa": format_number(fields["kappa"]),
             "state_bounds": [format_number(b) for b in fields["state_bounds"]],
             "disturbances": int(fields["disturbances"]),
         }
+        fit = fields.get("disturbance_fit")
+        if fit is not None:
+            out["disturbance_fit"] = {
+                "beta_fit": format_number(fit["beta_fit"]),
+                "fit_degree": int(fit["fit_degree"]),
+                "true_Bw": [t.to_json() for row in fit["true_Bw"] for t in row],
+                "bounds": [[format_number(v) for v in row] for row in fit["bounds"]],
+                "norm": format_number(fit["norm"]),
+            }
+        return out
 
     def conditions(self, fields: Mapping[str, Any]) -> tuple[str, ...]:
         n = len(fields["state_bounds"])
@@ -117,6 +172,10 @@ class Tube(Extension):
         return ("control_bound", "riemannian_bound", "state_tube_radii", "tube_radius")
 
     def module_source(self, cert: Any) -> list[str]:
+        fit = cert.extensions[self.name].get("disturbance_fit")
+        return self._tube_source() + ([] if fit is None else _true_bw_source(fit, cert.nstates))
+
+    def _tube_source(self) -> list[str]:
         w = f"(1.0 + {FLOAT_WIDENING!r})"
         return [
             "def riemannian_bound(t, d0, w_max):",
@@ -145,7 +204,17 @@ class Tube(Extension):
         ]
 
     def claim_lines(self, cert: Any) -> list[str]:
-        return [
+        fit = cert.extensions[self.name].get("disturbance_fit")
+        extra = (
+            []
+            if fit is None
+            else [
+                "Bw is the TRUE (non-polynomial) disturbance matrix: the SOS proof used a fit",
+                f"Bw_p of degree {fit['fit_degree']} with |Bw - Bw_p| <= e proved on the box and",
+                f"gain {float(fit['beta_fit']):.6g}; W_BW_GAIN >= (sqrt(that) + ||e||_F / sqrt(ALPHA1))^2.",
+            ]
+        )
+        return extra + [
             "Extension tube, on the domain:",
             "    [[W, Bw], [Bw', W_BW_GAIN I]] >= 0,  [[W, rho B], [rho B', CONTROL_GAIN I]] >= 0,",
             "    W_ii <= W_DIAGONAL_BOUNDS[i];",
@@ -156,6 +225,29 @@ class Tube(Extension):
             "|x - x_ref| <= sqrt(ALPHA2) d, |x_i - x_ref,i| <= sqrt(W_DIAGONAL_BOUNDS[i]) d",
             "and |u - u_ref| <= 1/2 sqrt(CONTROL_GAIN) d.",
         ]
+
+
+def _true_bw_source(fit: Mapping[str, Any], n: int) -> list[str]:
+    """``Bw`` of the TRUE trees in numpy (it replaces the fit's)."""
+    rows = [", ".join(f"z + {tree_source(t)}" for t in row) for row in fit["true_Bw"]]
+    return [
+        "",
+        "",
+        "def Bw(x):",
+        f'    """TRUE disturbance matrix Bw(x) (sin, cos, exp by numpy), shape ({n}, p) or (N, {n}, p).',
+        "",
+        "    The SOS proof used a polynomial fit; W_BW_GAIN covers the difference.",
+        '    """',
+        "    x = _states(x)",
+        "    z = np.zeros(x.shape[:-1])",
+        "    return np.stack([",
+        *[f"        np.stack([{row}], axis=-1)," for row in rows],
+        "    ], axis=-2)",
+        "",
+        "",
+        "# Bw is the true model's: no polynomial plan evaluates it.",
+        '_PLANS.pop("Bw", None)',
+    ]
 
 
 register(Tube())

@@ -5,18 +5,35 @@
 each claimed ``>= 0`` on the domain (margin 0). With ``W >= alpha1 I > 0``
 (``metric_lower``) the Schur complements give ``Bw' W^-1 Bw <= beta I`` and
 ``rho^2 B' W^-1 B <= kappa I``.
+
+With ``disturbance_fit`` (a non-polynomial Bw), ``system.Bw`` is the fit and
+the corner is ``beta_fit``; the verifier re-derives the bounds ``|Bw_true -
+Bw_fit| <= e`` from the stored trees with its own ball arithmetic
+(:func:`sosccm.verify.remainder.check_entry_bounds`), checks ``norm^2 >=
+sum e_ij^2`` and ``beta >= (sqrt(beta_fit) + norm / sqrt(alpha1))^2``
+exactly, as ``t = beta - beta_fit - norm^2 / alpha1 >= 0`` and ``t^2 >= 4
+beta_fit norm^2 / alpha1``.
 """
 
 from __future__ import annotations
 
-from sosccm.certificate.extensions.tube import CONTROL, DISTURBANCE, STATE_PREFIX
+from fractions import Fraction
+from typing import Any
+
+from sosccm.certificate.extensions.tube import (
+    CONTROL,
+    DISTURBANCE,
+    STATE_PREFIX,
+    disturbance_corner,
+)
 from sosccm.certificate.model import Certificate
 from sosccm.exact.poly import Poly, add_into, const, from_exact, mul, scale
 from sosccm.verify.extensions.base import ExactExtension, register
 from sosccm.verify.matrices import MetricParts, PolyMatrix, exact_matrix, zeros
+from sosccm.verify.remainder import check_entry_bounds
 from sosccm.verify.structure import CheckResult
 
-__all__ = ["TubeVerifier"]
+__all__ = ["TubeVerifier", "fit_checks", "true_gain_holds"]
 
 
 def schur_block(W: PolyMatrix, C: PolyMatrix, corner: Poly) -> PolyMatrix:
@@ -44,7 +61,7 @@ class TubeVerifier(ExactExtension):
         n = parts.n
         out: dict[str, PolyMatrix] = {}
         Bw = exact_matrix(cert.Bw) if cert.Bw is not None else [[] for _ in range(n)]
-        out[DISTURBANCE] = schur_block(parts.W, Bw, const(fields["beta"], n))
+        out[DISTURBANCE] = schur_block(parts.W, Bw, const(disturbance_corner(fields), n))
         rho = from_exact(cert.fields["rho"])
         rhoB = [[mul(rho, b) for b in row] for row in exact_matrix(cert.B)]
         out[CONTROL] = schur_block(parts.W, rhoB, const(fields["kappa"], n))
@@ -66,7 +83,56 @@ class TubeVerifier(ExactExtension):
         if cert.alpha2 is None:
             bad.append("the tube's Euclidean radius needs alpha2")
         message = "; ".join(bad) or "Bw, lambda and alpha2 fit the tube"
-        return [CheckResult("tube", not bad, message)]
+        out = [CheckResult("tube", not bad, message)]
+        if fields.get("disturbance_fit") is not None:
+            out += fit_checks(cert, fields)
+        return out
+
+
+def true_gain_holds(beta: Fraction, beta_fit: Fraction, norm: Fraction, alpha1: Fraction) -> bool:
+    """Exactly whether ``beta >= (sqrt(beta_fit) + norm / sqrt(alpha1))^2`` (``alpha1 > 0``)."""
+    t = beta - beta_fit - norm * norm / alpha1
+    return t >= 0 and t * t >= 4 * beta_fit * norm * norm / alpha1
+
+
+def fit_checks(cert: Certificate, fields: Any) -> list[CheckResult]:
+    """The fitted Bw's remainders, their norm and the derived true gain."""
+    fit = fields["disturbance_fit"]
+    if cert.domain.kind != "box" or cert.Bw is None or cert.alpha1 <= 0:
+        return [
+            CheckResult(
+                "tube.disturbance_fit",
+                False,
+                "a fitted Bw needs a box domain, the fit as system.Bw and alpha1 > 0",
+            )
+        ]
+    box = list(zip(cert.domain.lower, cert.domain.upper, strict=True))
+    report = check_entry_bounds(fit["true_Bw"], cert.Bw, box, fit["bounds"])
+    squares = sum((v * v for row in fit["bounds"] for v in row), Fraction(0))
+    norm_ok = fit["norm"] ** 2 >= squares
+    gain_ok = true_gain_holds(fields["beta"], fit["beta_fit"], fit["norm"], cert.alpha1)
+    return [
+        CheckResult(
+            "tube.Bw_remainder",
+            report.ok,
+            f"|Bw_true - Bw_fit| <= e: {report.message} ({report.seconds:.2f} s, "
+            "re-derived from the true Bw)",
+        ),
+        CheckResult(
+            "tube.Bw_norm",
+            norm_ok,
+            f"norm^2 = {float(fit['norm'] ** 2):.4g} {'>=' if norm_ok else '<'} "
+            f"||e||_F^2 = {float(squares):.4g}",
+        ),
+        CheckResult(
+            "tube.true_gain",
+            gain_ok,
+            f"beta = {float(fields['beta']):.6g} {'>=' if gain_ok else '<'} "
+            f"(sqrt(beta_fit) + norm / sqrt(alpha1))^2 with beta_fit = "
+            f"{float(fit['beta_fit']):.6g}, norm = {float(fit['norm']):.4g}, "
+            f"alpha1 = {float(cert.alpha1):.6g} (exact)",
+        ),
+    ]
 
 
 register(TubeVerifier())
