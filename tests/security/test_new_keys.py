@@ -1,8 +1,9 @@
 """Hostile values in the keys this round added: one line, exit 2, nothing written, fast.
 
-Keys: ``parameters``, ``fit_degree``, ``units``, ``metric.cone``,
-``metric.sparsity``, ``metric.chordal``,
-``metric.extensions.{tube,explicit,invariant}`` and analytic dynamics. Each
+Keys: ``parameters``, ``fit_degree``, ``disturbance_fit_degree``, ``units``,
+``metric.cone``, ``metric.sparsity``, ``metric.chordal``,
+``metric.extensions.{tube,explicit,invariant}``, analytic dynamics and an
+analytic ``disturbance_matrix``. Each
 case must be refused by the validator before any fit or solve, with the
 file and the key path in the one line, and leave the output directory
 absent.
@@ -41,6 +42,13 @@ CASES = [
     ("fit_degree", 10**9, "fit_degree"),
     ("fit_degree", -1, "fit_degree"),
     ("fit_degree", "6; rm -rf /", "fit_degree"),
+    ("disturbance_fit_degree", 10**9, "disturbance_fit_degree"),
+    ("disturbance_fit_degree", True, "disturbance_fit_degree"),
+    ("disturbance_fit_degree", "4; rm -rf /", "disturbance_fit_degree"),
+    ("disturbance_matrix", [[0], ["tan(th)"]], "disturbance_matrix"),
+    ("disturbance_matrix", [[0], ["cos(u)"]], "disturbance_matrix"),
+    ("disturbance_matrix", [[0], ["cos(" * 500 + "th" + ")" * 500]], "disturbance_matrix"),
+    ("disturbance_matrix", [[0], ["__import__('os').system('true')"]], "disturbance_matrix"),
     ("dynamics", {"th": "w", "w": "__import__('os').system('true')"}, "dynamics"),
     ("dynamics", {"th": "w", "w": "sin(" * 500 + "th" + ")" * 500}, "dynamics"),
     ("dynamics", {"th": "w", "w": "tan(th)"}, "dynamics"),
