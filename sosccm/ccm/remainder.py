@@ -245,9 +245,7 @@ class FittedMatrix:
     def true_trees(self) -> tuple[tuple[ExpressionTree, ...], ...]:
         """The true entries as certificate expression trees."""
         return tuple(
-            tuple(
-                sympy_to_tree(t, self.states, where=f"[{i}][{j}]") for j, t in enumerate(row)
-            )
+            tuple(sympy_to_tree(t, self.states, where=f"[{i}][{j}]") for j, t in enumerate(row))
             for i, row in enumerate(self.true)
         )
 

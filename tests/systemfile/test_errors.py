@@ -50,8 +50,8 @@ CASES = [
         with_("dommain", {}),
         "dommain",
         "unknown key (did you mean 'domain'?); allowed keys: name, states, dynamics, "
-        "description, parameters, fit_degree, inputs, input_matrix, disturbance_matrix, domain, "
-        "metric, solver, simulation, units",
+        "description, parameters, fit_degree, disturbance_fit_degree, inputs, input_matrix, "
+        "disturbance_matrix, domain, metric, solver, simulation, units",
     ),
     (
         with_("metric.lamda", 0.5),
