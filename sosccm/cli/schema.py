@@ -97,6 +97,13 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
         "maximum": 12,
         "description": "total degree of the polynomial fits of sin, cos and exp in dynamics",
     },
+    "disturbance_fit_degree": {
+        "type": "integer",
+        "minimum": 1,
+        "maximum": 12,
+        "description": "total degree of the fits of sin, cos and exp in disturbance_matrix "
+        "(default fit_degree)",
+    },
     "states": {**_NAMES, "minItems": 1, "maxItems": MAX_STATES, "uniqueItems": True},
     "inputs": {**_NAMES, "type": ["array", "null"], "maxItems": MAX_INPUTS, "uniqueItems": True},
     "dynamics": {
@@ -113,7 +120,7 @@ VALUES: dict[str, Callable[[], dict[str, Any]] | dict[str, Any]] = {
         "type": ["array", "null"],
     },
     "disturbance_matrix": {
-        **_matrix(_EXPRESSION, "Bw(x): one row per state"),
+        **_matrix(_EXPRESSION, "Bw(x): one row per state; on a box also sin, cos, exp, pi"),
         "type": ["array", "null"],
     },
     "domain": {"description": "where the metric is certified; omit, or 'global', for R^n"},
