@@ -59,6 +59,14 @@ CASES = (
         201,
         extra={"disturbance_matrix": [[0], [1]]},
     ),
+    Case(
+        "pendulum_true, Bw = (0, cos theta) fitted at degree 4 (sampled: the true Bw)",
+        "pendulum_true.yaml",
+        {},
+        401,
+        quick=False,
+        extra={"disturbance_matrix": [[0], ["cos(theta)"]], "disturbance_fit_degree": 4},
+    ),
     Case("tube_mpc (RobustMP TubeMPC), objective condition", "tube_mpc.yaml", {}, 301, quick=False),
     Case("tube_mpc, objective tube", "tube_mpc.yaml", {"objective": "tube"}, 301, quick=False),
 )
