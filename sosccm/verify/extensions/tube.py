@@ -98,12 +98,16 @@ def true_gain_holds(beta: Fraction, beta_fit: Fraction, norm: Fraction, alpha1: 
 def fit_checks(cert: Certificate, fields: Any) -> list[CheckResult]:
     """The fitted Bw's remainders, their norm and the derived true gain."""
     fit = fields["disturbance_fit"]
-    if cert.domain.kind != "box" or cert.Bw is None or cert.alpha1 <= 0:
+    shape_ok = cert.Bw is not None and all(
+        len(row) == len(trees) for row, trees in zip(cert.Bw, fit["true_Bw"], strict=True)
+    )
+    if cert.domain.kind != "box" or not shape_ok or cert.alpha1 <= 0:
         return [
             CheckResult(
                 "tube.disturbance_fit",
                 False,
-                "a fitted Bw needs a box domain, the fit as system.Bw and alpha1 > 0",
+                "a fitted Bw needs a box domain, the fit as system.Bw (the shape of true_Bw) "
+                "and alpha1 > 0",
             )
         ]
     box = list(zip(cert.domain.lower, cert.domain.upper, strict=True))
