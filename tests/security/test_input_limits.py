@@ -442,7 +442,8 @@ def test_non_ascii_names(name, tmp_path, capsys):
         ("[[0]]", "disturbance_matrix", "expected 2 rows"),
         ("5", "disturbance_matrix", "expected a list"),
         ("[[0], [u]]", "disturbance_matrix[1][0]", "input 'u' may not appear"),
-        ("[[0], ['sin(x1)']]", "disturbance_matrix[1][0]", "not allowed"),
+        # sin, cos, exp are allowed on a box (docs/tubes.md); other functions are not
+        ("[[0], ['tan(x1)']]", "disturbance_matrix[1][0]", "'tan' is not supported"),
         ("[[0], [x1**100]]", "disturbance_matrix[1][0]", "degree 100"),
         ("[[0], ['ｘ１']]", "disturbance_matrix[1][0]", "non-ASCII"),
         ("[[], []]", "disturbance_matrix[0]", "must not be empty"),
