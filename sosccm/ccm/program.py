@@ -93,6 +93,9 @@ class CCMProgram:
         self.program = SOSProgram(system.states)
         self.program.use_cone(options.cone)
         self.margin = options.eps  # of the form's condition; extensions may add to it
+        # The form's polynomial condition is imposed at lam + rate_offset
+        # (the remainder's rate shift); the certificate's lambda is lam.
+        self.rate_offset = sum((ext.rate_shift(self) for ext in self.extensions), 0.0)
         self._decision_metric()
         self.constraints: dict[str, SOSConstraint] = {}
         self.backed_off = False

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sosccm.exact.poly import Poly, add_into, diff, from_exact, is_zero, mul, scale
+from sosccm.exact.poly import Poly, add, add_into, diff, from_exact, is_zero, mul, scale
 
 __all__ = [
     "PolyMatrix",
@@ -24,6 +24,7 @@ __all__ = [
     "first_nonzero",
     "zeros",
     "negated",
+    "added",
 ]
 
 PolyMatrix = list[list[Poly]]
@@ -56,6 +57,11 @@ def matmul(X: PolyMatrix, Y: PolyMatrix) -> PolyMatrix:
 def transpose(X: PolyMatrix) -> PolyMatrix:
     """The transpose ``X'``."""
     return [list(col) for col in zip(*X, strict=True)] if X else []
+
+
+def added(X: PolyMatrix, Y: PolyMatrix) -> PolyMatrix:
+    """``X + Y`` (same shape)."""
+    return [[add(p, q) for p, q in zip(rx, ry, strict=True)] for rx, ry in zip(X, Y, strict=True)]
 
 
 def negated(X: PolyMatrix) -> PolyMatrix:

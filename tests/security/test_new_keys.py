@@ -2,8 +2,8 @@
 
 Keys: ``parameters``, ``fit_degree``, ``disturbance_fit_degree``, ``units``,
 ``metric.cone``, ``metric.sparsity``, ``metric.chordal``,
-``metric.extensions.{tube,explicit,invariant}``, analytic dynamics and an
-analytic ``disturbance_matrix``. Each
+``metric.extensions.{tube,explicit,invariant,remainder}``, analytic dynamics
+and an analytic ``disturbance_matrix``. Each
 case must be refused by the validator before any fit or solve, with the
 file and the key path in the one line, and leave the output directory
 absent.
@@ -74,6 +74,11 @@ CASES = [
     ("metric.chordal", 1, "metric.chordal"),
     ("metric.extensions", {"tube": {"nonsense": 1}}, "metric.extensions"),
     ("metric.extensions", {"no_such_extension": {}}, "metric.extensions"),
+    ("metric.extensions", {"remainder": {"rate_shift": -0.01}}, "rate_shift"),
+    ("metric.extensions", {"remainder": {"rate_shift": float("nan")}}, "rate_shift"),
+    ("metric.extensions", {"remainder": {"rate_shift": 1e300}}, "rate_shift"),
+    ("metric.extensions", {"remainder": {"rate_shift": "0.01; rm -rf /"}}, "rate_shift"),
+    ("metric.extensions", {"remainder": {"slack": 1}}, "metric.extensions"),
 ]
 
 

@@ -64,6 +64,14 @@ class SynthesisExtension(ABC):
         """Whether the system needs it (then it is switched on with default settings)."""
         return False
 
+    def rate_shift(self, program: CCMProgram) -> float:
+        """What it adds to the rate of the form's polynomial condition (default 0).
+
+        The form's condition is imposed at ``program.lam + program.rate_offset``;
+        the certificate's lambda stays ``program.lam``.
+        """
+        return 0.0
+
     def extra_margin(self, program: CCMProgram) -> float | Polynomial:
         """What it adds to the margin of the form's condition (default 0)."""
         return 0.0

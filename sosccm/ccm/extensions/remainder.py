@@ -12,7 +12,11 @@ first terms; the metric's own ``W <= alpha2 I`` bounds the last, with
 ``||D_S||_2 <= ||D_S||_F <= D_norm`` (a rational; ``D_S``: the rows of D
 in which the form's congruence T is non-zero, see the certificate side).
 The form's condition gets the margin ``eps + sum_k d_k g_k + 2 D_norm
-alpha2``, affine in the unknowns.
+alpha2``, affine in the unknowns. With the setting ``rate_shift: s > 0``
+Young's inequality ``E W + W E' <= 2 s W + alpha2 E E' / (2 s)`` is used
+instead: the form's polynomial condition is imposed at rate ``lambda + s``
+with the margin ``eps + sum_k d_k g_k + D_norm^2 alpha2 / (2 s)``
+(certificate side, ``rate_shift``), far smaller when ``D_norm`` is small.
 In scaled coordinates (``W_z = H^-1 W_x H^-1``, ``x = c + H z``) the
 conditions are ``g_k H^-2 -+ (1/h_k) dW_z/dz_k >= 0``.
 """
@@ -26,7 +30,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...certificate.extensions.remainder import congruence_rows, gradient_condition
+from ...certificate.extensions.remainder import (
+    congruence_rows,
+    gradient_condition,
+    remainder_margin,
+)
 from ...errors import ArgumentError, OptionError
 from .base import SynthesisExtension, register
 
@@ -37,7 +45,10 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from ..program import CCMProgram
     from ..system import System
 
-__all__ = ["RemainderSynthesis", "frobenius_bound"]
+__all__ = ["MAX_RATE_SHIFT", "RemainderSynthesis", "frobenius_bound"]
+
+#: Largest accepted rate shift (a rate, 1/s).
+MAX_RATE_SHIFT = 100
 
 
 def frobenius_bound(D: tuple[tuple[Fraction, ...], ...]) -> Fraction:
@@ -71,12 +82,36 @@ class RemainderSynthesis(SynthesisExtension):
                 "extensions.remainder",
                 "the dynamics are polynomial: there is no remainder to cover",
             )
-        if value:
+        unknown = [k for k in value if k != "rate_shift"]
+        if unknown:
             raise OptionError(
-                f"extensions.remainder.{next(iter(value))}",
-                "unknown setting; the extension takes none (set the fit with fit_degree)",
+                f"extensions.remainder.{unknown[0]}",
+                "unknown setting; the extension takes rate_shift only "
+                "(set the fit with fit_degree)",
             )
-        return {}
+        shift = value.get("rate_shift", 0)
+        if (
+            isinstance(shift, bool)
+            or not isinstance(shift, (int, float, Fraction))
+            or not math.isfinite(shift)
+            or not 0 <= shift <= MAX_RATE_SHIFT
+        ):
+            raise OptionError(
+                "extensions.remainder.rate_shift",
+                f"expected a number in [0, {MAX_RATE_SHIFT}], got {shift!r}",
+            )
+        return {"rate_shift": float(shift)} if shift else {}
+
+    def rate_shift(self, program: CCMProgram) -> float:
+        return float(program.options.extensions[self.name].get("rate_shift", 0.0))
+
+    def _exact_shift(self, program: CCMProgram) -> Fraction:
+        """The certificate's shift: the setting's shortest decimal, exactly.
+
+        The solver's float is its nearest; the exact projection absorbs the
+        difference, as it does for lambda.
+        """
+        return Fraction(repr(self.rate_shift(program)))
 
     def extra_margin(self, program: CCMProgram) -> float | Polynomial:
         model = program.system.model
@@ -94,7 +129,15 @@ class RemainderSynthesis(SynthesisExtension):
         rows = congruence_rows(program.form.certificate_congruence(program))
         D_norm = frobenius_bound(tuple(model.D[i] for i in rows))
         program.extension_vars[self.name] = {"gradients": gradients, "D_norm": D_norm}
-        return margin + program.alpha2 * (2.0 * float(D_norm))
+        fields = {
+            "d": (Fraction(0),) * program.system.nstates,
+            "dW_bounds": (None,) * program.system.nstates,
+            "D_norm": D_norm,
+            "rate_shift": self._exact_shift(program),
+        }
+        # The certificate side's formula, per unit of alpha2 (it is linear in alpha2).
+        per_alpha2 = float(remainder_margin(fields, Fraction(1)))
+        return margin + program.alpha2 * per_alpha2
 
     def impose(self, program: CCMProgram) -> None:
         data = program.extension_vars[self.name]
@@ -119,6 +162,7 @@ class RemainderSynthesis(SynthesisExtension):
             "D": model.D,
             "D_norm": data["D_norm"],
             "dW_bounds": tuple(bounds),
+            "rate_shift": self._exact_shift(program),
         }
 
 

@@ -24,10 +24,12 @@ def contraction_condition(
     """``L' (-C) L - margin T' T`` for the congruence ``(T, L)``.
 
     The margin is ``eps`` plus what extensions add (``program.margin``,
-    possibly an affine function of decision variables).
+    possibly an affine function of decision variables); the rate is
+    ``program.lam`` plus the extensions' ``program.rate_offset``.
     """
     states = program.system.states
     T, left = congruence
-    C = contraction_matrix(W, program.f, program.A, program.B, rho, program.lam)
+    rate = program.lam + program.rate_offset
+    C = contraction_matrix(W, program.f, program.A, program.B, rho, rate)
     L = PolyMatrix.from_numbers(left, states)
     return L.T @ (-C) @ L - PolyMatrix.from_numbers(T.T @ T, states) * program.margin

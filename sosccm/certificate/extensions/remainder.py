@@ -30,6 +30,22 @@ coordinate vectors of ``S``, ``v' (E W + W E') v = 2 (E' P_S v)' W v <= 2
 the claim holds for the true model with margin eps. A state whose ``d_k``
 is positive needs its ``g_k`` unless W does not depend on it (the verifier
 checks ``dW/dx_k = 0`` exactly then).
+
+**Rate shift** (optional field ``rate_shift`` = s > 0). The bound ``2
+||E|| ||W||`` charges the whole of ``alpha2`` in every direction. Young's
+inequality keeps W as a matrix instead: for any t > 0,
+``(sqrt(t) W^1/2 - E W^1/2 / sqrt(t)) (...)' >= 0`` gives
+
+    E W + W E' <= t W + (1/t) E W E' <= t W + (1/t) alpha2 E E',
+
+and ``v' E E' v = |E' P_S v|^2 <= D_norm^2 |v|^2`` in the claim's
+directions. With t = 2 s the term ``2 s W`` is a rate: the polynomial
+condition is claimed at rate ``lambda + s`` (the verifier builds its matrix
+with ``-2 (lambda + s) W``) with margin ``eps + sum_k d_k g_k + D_norm^2
+alpha2 / (2 s)``; then ``T' (-C_f(lambda) - eps I) T >= T' (-C_p(lambda +
+s) - (eps + m_s) I) T >= 0``. The certificate's lambda stays the rate proved
+for the true model. For small ``D_norm`` this margin is far below ``2
+D_norm alpha2`` (PVTOL: 0.58 -> 0.03 at s = 0.01) for a small price in rate.
 """
 
 from __future__ import annotations
@@ -53,11 +69,12 @@ __all__ = [
     "congruence_rows",
     "derivative_source",
     "gradient_condition",
+    "rate_shift",
     "remainder_margin",
     "tree_source",
 ]
 
-_KEYS = ("true_f", "fit_degree", "d", "D", "D_norm", "dW_bounds")
+_KEYS = ("true_f", "fit_degree", "d", "D", "D_norm", "dW_bounds", "rate_shift")
 
 
 def gradient_condition(k: int, side: str) -> str:
@@ -70,12 +87,24 @@ def congruence_rows(T) -> tuple[int, ...]:
     return tuple(i for i, row in enumerate(T) if any(v != 0 for v in row))
 
 
+def rate_shift(fields: Mapping[str, Any]) -> Fraction:
+    """The rate shift s of the polynomial condition (0: none; see the module docstring)."""
+    return fields.get("rate_shift", Fraction(0))
+
+
 def remainder_margin(fields: Mapping[str, Any], alpha2: Fraction) -> Fraction:
-    """``sum_k d_k g_k + 2 D_norm alpha2``: what the remainders add to the form's margin."""
+    """What the remainders add to the form's margin.
+
+    ``sum_k d_k g_k + 2 D_norm alpha2`` without a rate shift, ``sum_k d_k g_k
+    + D_norm^2 alpha2 / (2 s)`` with the rate shift ``s > 0``.
+    """
     total = Fraction(0)
     for dk, gk in zip(fields["d"], fields["dW_bounds"], strict=True):
         if gk is not None:
             total += dk * gk
+    s = rate_shift(fields)
+    if s > 0:
+        return total + fields["D_norm"] ** 2 * alpha2 / (2 * s)
     return total + 2 * fields["D_norm"] * alpha2
 
 
@@ -107,6 +136,11 @@ class Remainder(Extension):
                 raise CertificateError(f"{where}.{name}: bounds must be >= 0")
         if D_norm < 0:
             raise CertificateError(f"{where}.D_norm: must be >= 0")
+        shift = Fraction(0)
+        if "rate_shift" in data:
+            shift = parse_number(data["rate_shift"], f"{where}.rate_shift")
+            if shift <= 0:
+                raise CertificateError(f"{where}.rate_shift: must be > 0 (omit it for none)")
         return {
             "true_f": trees,
             "fit_degree": degree,
@@ -114,10 +148,13 @@ class Remainder(Extension):
             "D": tuple(tuple(r) for r in D),
             "D_norm": D_norm,
             "dW_bounds": bounds,
+            "rate_shift": shift,
         }
 
     def write(self, fields: Mapping[str, Any]) -> dict[str, Any]:
         trees: tuple[ExpressionTree, ...] = tuple(fields["true_f"])
+        shift = rate_shift(fields)
+        extra = {"rate_shift": format_number(shift)} if shift > 0 else {}
         return {
             "true_f": [t.to_json() for t in trees],
             "fit_degree": int(fields["fit_degree"]),
@@ -125,6 +162,7 @@ class Remainder(Extension):
             "D": [[format_number(v) for v in row] for row in fields["D"]],
             "D_norm": format_number(fields["D_norm"]),
             "dW_bounds": [None if v is None else format_number(v) for v in fields["dW_bounds"]],
+            **extra,
         }
 
     def conditions(self, fields: Mapping[str, Any]) -> tuple[str, ...]:
@@ -197,10 +235,20 @@ class Remainder(Extension):
     def claim_lines(self, cert: Certificate) -> list[str]:
         fields = cert.extensions[self.name]
         m = remainder_margin(fields, cert.alpha2 or Fraction(0))
-        return [
+        s = rate_shift(fields)
+        lines = [
             "The claims hold for the TRUE dynamics f (sin/cos/exp, see f_true): the SOS",
             f"conditions use a polynomial fit p of degree {fields['fit_degree']} with",
             "|f - p| <= d and |df/dx - dp/dx| <= D proved on the box, and the form's",
+        ]
+        if s > 0:
+            return [
+                *lines,
+                f"condition is proved for p at rate lambda + {float(s):.4g} with the extra margin",
+                f"sum_k d_k g_k + ||D||^2 alpha2 / (2 s) = {float(m):.4g}.",
+            ]
+        return [
+            *lines,
             f"condition carries the extra margin sum_k d_k g_k + 2 ||D|| alpha2 = {float(m):.4g}.",
         ]
 

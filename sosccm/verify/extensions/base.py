@@ -37,6 +37,14 @@ class ExactExtension(ABC):
         """Exact checks of its claims that need no SOS data (default: none)."""
         return []
 
+    def form_term(self, cert: Certificate, parts: MetricParts) -> PolyMatrix | None:
+        """An exact matrix it adds to the form's ``P(x)`` (default: none).
+
+        The remainder's rate shift ``s`` adds ``-2 s W``: the polynomial
+        condition is then claimed at rate ``lambda + s``.
+        """
+        return None
+
     def congruence(
         self, cert: Certificate, condition: str, T: Sequence[Sequence[Fraction]]
     ) -> tuple[bool, str]:

@@ -8,7 +8,9 @@ exactly (``||A - A_p||_2 <= ||D||_2 <= ||D||_F``); every state with
 ``d_k > 0`` has a proved bound ``g_k`` on ``||dW/dx_k||`` or W does not
 depend on it; the conditions ``g_k I -+ dW/dx_k >= 0`` are SOS conditions
 like any other, and the form's margin ``eps + sum d_k g_k + 2 D_norm
-alpha2`` is checked by the common margin check. Finally the true
+alpha2`` (``eps + sum d_k g_k + D_norm^2 alpha2 / (2 s)`` with the rate
+shift ``s``, whose ``-2 s W`` :meth:`RemainderVerifier.form_term` adds to the
+form's matrix) is checked by the common margin check. Finally the true
 contraction condition ``T' (-C_f - eps I) T >= 0`` is sampled with the true
 drift and its exact tree Jacobian (a falsification, not a proof).
 """
@@ -20,7 +22,11 @@ from fractions import Fraction
 
 import numpy as np
 
-from sosccm.certificate.extensions.remainder import congruence_rows, gradient_condition
+from sosccm.certificate.extensions.remainder import (
+    congruence_rows,
+    gradient_condition,
+    rate_shift,
+)
 from sosccm.certificate.forms import form
 from sosccm.certificate.model import Certificate
 from sosccm.exact.poly import Poly, diff, is_zero, scale
@@ -51,6 +57,13 @@ class RemainderVerifier(ExactExtension):
             out[gradient_condition(k, "upper")] = [[scale(p, -1) for p in row] for row in dW]
             out[gradient_condition(k, "lower")] = dW
         return out
+
+    def form_term(self, cert: Certificate, parts: MetricParts) -> PolyMatrix | None:
+        """``-2 s W`` for the rate shift ``s > 0``: the polynomial condition at ``lambda + s``."""
+        s = rate_shift(cert.extensions[self.name])
+        if s == 0:
+            return None
+        return [[scale(p, -2 * s) for p in row] for row in parts.W]
 
     def checks(self, cert: Certificate) -> list[CheckResult]:
         fields = cert.extensions[self.name]
