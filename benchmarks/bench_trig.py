@@ -15,7 +15,8 @@ forked child process so that its peak resident memory is its own:
   margin ``sum_k d_k g_k + 2 D_norm alpha2`` the form's condition carried.
 
 Medians over repeats. Run ``python benchmarks/bench_trig.py [--repeats N]
-[--only pendulum_true,pvtol_true] [--set pvtol_true:lam=0.4 ...]``.
+[--only pendulum_true,pvtol_true] [--set pvtol_true:lam=0.4 ...]``; the
+remainder's rate shift is ``--set pvtol_true:rate_shift=0.01``.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def run_case(name: str, overrides: dict) -> dict:
         "status": str(result.status.value if hasattr(result.status, "value") else result.status),
         "remainder": remainder,
         "build": result.times.get("build"),
-        "solve": result.times.get("solve"),
+        # Every solve, before and after a facial reduction.
+        "solve": result.times.get("solve", 0.0) + result.times.get("solve_before_reduction", 0.0),
         "verify": result.times.get("verify"),
         "total": time.perf_counter() - start,
         "gram_blocks": list(result.sizes.get("gram_blocks", []))[:6],
@@ -114,7 +116,14 @@ def main() -> None:
     for item in args.set:
         case, assignment = item.split(":", 1)
         key, value = assignment.split("=", 1)
-        overrides[case][key] = value if key == "objective" else float(Fraction(value))
+        if key == "rate_shift":  # the remainder extension's setting
+            overrides[case]["extensions"] = {"remainder": {"rate_shift": float(Fraction(value))}}
+        elif key in ("objective",):
+            overrides[case][key] = value
+        elif key == "multiplier_degree":
+            overrides[case][key] = int(value)
+        else:
+            overrides[case][key] = float(Fraction(value))
     print(
         "| system | fit | status | remainder s | build s | solve s | verify s | remainder"
         " check s | largest Gram blocks | peak MiB | lambda | condition | margin | RobustMP |"

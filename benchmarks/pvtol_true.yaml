@@ -8,9 +8,11 @@
 # cos without remainder bounds; here the fits carry rigorous remainders and
 # the condition a matching margin (extension remainder), so a proof holds
 # for the true model. x and z enter neither f nor W; the box bounds them
-# only because the remainder enclosures need a box. Not proved yet at these
-# settings (Clarabel: NumericalError, as for the polynomial stand-in
-# pvtol_poly.yaml); see benchmarks/README.md.
+# only because the remainder enclosures need a box. Not proved yet (at
+# these settings Clarabel ends in NumericalError, as for the polynomial
+# stand-in pvtol_poly.yaml; at easier ones the metric it returns leaves
+# residuals of 1e-35 on stranded terms that the verifier rightly refuses);
+# see benchmarks/README.md.
 name: pvtol_true
 states: [x, z, phi, vx, vz, phidot]
 inputs: [u1, u2]
@@ -46,4 +48,8 @@ metric:
   eps: 0.05
   max_condition: 132.8
   objective: feasibility
+  # Young's inequality for the Jacobian remainder: the fit's condition at
+  # lambda + 0.01 with margin D_norm^2 alpha2 / 0.02 = 0.032 instead of
+  # 2 D_norm alpha2 = 0.58 (docs/certificate.md, extension remainder).
+  extensions: {remainder: {rate_shift: 0.01}}
 solver: {name: clarabel}
