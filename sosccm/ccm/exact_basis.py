@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from math import comb
 
 import numpy as np
 import scipy.sparse as sp
@@ -283,11 +284,133 @@ def _unreached(exponents: np.ndarray, basis: np.ndarray, extra: np.ndarray | Non
     return ~rows_in(exponents, np.vstack(reach))
 
 
+class ExactRows:
+    """Exact rows of the terms of ``y' T' P(x) T y`` for a W-only contraction condition.
+
+    ``P = d_f W - A W - W A' - 2 rate W`` (forms bperp and analysis) with the
+    exact drift ``f`` (rational fits), ``x = center + halfwidth z``; the row
+    of a term ``z^a y^b`` holds its coefficient per W coefficient of the
+    layout, computed in Fractions (the verifier's arithmetic), once per
+    coefficient and on first use.
+    """
+
+    def __init__(self, layout: Layout, f, T, rate: Fraction, center, halfwidth):
+        self.layout, self.T, self.rate = layout, T, Fraction(rate)
+        self.center = [Fraction(float(c)) for c in center]
+        self.halfwidth = [Fraction(float(h)) for h in halfwidth]
+        n = len(layout.states)
+        self.f = [
+            {tuple(e): Fraction(c) for e, c in zip(p.exponents, p.coefficients, strict=True) if c}
+            for p in f
+        ]
+        self.A = [[_diff(fi, k) for k in range(n)] for fi in self.f]
+        self._table: dict[tuple[int, ...], dict[int, Fraction]] | None = None
+
+    def row(self, exponent: tuple[int, ...]) -> dict[int, Fraction]:
+        """The exact row of the term with this exponent (states, then y)."""
+        if self._table is None:
+            self._table = self._build()
+        return dict(self._table.get(exponent, {}))
+
+    def _build(self) -> dict[tuple[int, ...], dict[int, Fraction]]:
+        layout, T = self.layout, self.T
+        n, k = len(layout.states), len(T[0])
+        t = layout.w_monomials.shape[0]
+        table: dict[tuple[int, ...], dict[int, Fraction]] = {}
+        for p, (i, j) in enumerate(layout.pairs):
+            for a, m in enumerate(layout.w_monomials):
+                col = p * t + a
+                mono = {tuple(int(v) for v in m): Fraction(1)}
+                P = [[{} for _ in range(n)] for _ in range(n)]
+                entries = [(i, j)] if i == j else [(i, j), (j, i)]
+                for r, c in entries:
+                    # d_f E - 2 rate E at (r, c)
+                    for l_ in range(n):
+                        _add(P[r][c], _mul(self.f[l_], _diff(mono, l_)))
+                    _add(P[r][c], mono, -2 * self.rate)
+                    # -(A E)_{q, c} = -A_{q, r} x^m; -(E A')_{r, q} = -A_{q, c} x^m
+                    for q in range(n):
+                        if self.A[q][r]:
+                            _add(P[q][c], _mul(self.A[q][r], mono), -1)
+                        if self.A[q][c]:
+                            _add(P[r][q], _mul(self.A[q][c], mono), -1)
+                for u in range(k):
+                    for v in range(k):
+                        acc: dict = {}
+                        for r in range(n):
+                            if T[r][u] == 0:
+                                continue
+                            for c in range(n):
+                                if T[c][v] != 0 and P[r][c]:
+                                    _add(acc, P[r][c], T[r][u] * T[c][v])
+                        if not acc:
+                            continue
+                        ey = [0] * k
+                        ey[u] += 1
+                        ey[v] += 1
+                        for e, coef in _scaled(acc, self.center, self.halfwidth).items():
+                            key = e + tuple(ey)
+                            row = table.setdefault(key, {})
+                            value = row.get(col, Fraction(0)) + coef
+                            if value:
+                                row[col] = value
+                            else:
+                                row.pop(col, None)
+        return table
+
+
+def _diff(p: dict, k: int) -> dict:
+    out = {}
+    for e, c in p.items():
+        if e[k]:
+            d = list(e)
+            d[k] -= 1
+            out[tuple(d)] = c * e[k]
+    return out
+
+
+def _mul(p: dict, q: dict) -> dict:
+    out: dict = {}
+    for e, c in p.items():
+        for g, d in q.items():
+            key = tuple(a + b for a, b in zip(e, g, strict=True))
+            out[key] = out.get(key, 0) + c * d
+    return {e: c for e, c in out.items() if c}
+
+
+def _add(acc: dict, p: dict, factor: Fraction | int = 1) -> None:
+    for e, c in p.items():
+        v = acc.get(e, 0) + factor * c
+        if v:
+            acc[e] = v
+        else:
+            acc.pop(e, None)
+
+
+def _scaled(p: dict, center, halfwidth) -> dict:
+    """``p(center + halfwidth z)`` exactly."""
+    out: dict = {(0,) * len(center): Fraction(0)} if not p else {}
+    for e, coef in p.items():
+        terms = [((), coef)]
+        for i, d in enumerate(e):
+            c, h = center[i], halfwidth[i]
+            factors = [
+                (jj, comb(d, jj) * c ** (d - jj) * h**jj)
+                for jj in range(d + 1)
+                if c != 0 or jj == d
+            ]
+            terms = [(tt + (jj,), v * w) for tt, v in terms for jj, w in factors]
+        for tt, v in terms:
+            out[tt] = out.get(tt, 0) + v
+    return {e: c for e, c in out.items() if c}
+
+
 def fixpoint(
     conditions: dict[str, tuple[Polynomial, int, np.ndarray | None]],
     rows: list,
     size: int,
     restrict: dict[str, np.ndarray] | None = None,
+    exact_rows: dict[str, ExactRows] | None = None,
 ) -> tuple[list, list, dict[str, np.ndarray], bool]:
     """Alternate Gram bases and exact cancellation rows until neither changes.
 
@@ -305,6 +428,12 @@ def fixpoint(
     restrict : dict, optional
         Facially reduced bases: the Gram basis of a condition is intersected
         with ``restrict[name]``.
+    exact_rows : dict, optional
+        Per condition, the exact row of a term (:class:`ExactRows`), used
+        instead of the float row of ``y' G y``: when G's float coefficients
+        are roundings (fitted dynamics scaled by a non-dyadic halfwidth),
+        a null space of the float rows leaves the exact term at 1e-35, which
+        the verifier rightly cannot absorb.
 
     Returns
     -------
@@ -322,6 +451,9 @@ def fixpoint(
     """
     terms = {name: _TermRows.of(qf) for name, (qf, _, _) in conditions.items()}
     added = False
+    # Terms imposed by their exact rows: the float test may still see them
+    # move (the float row is only near the exact one), so they are not redone.
+    done: set[tuple[str, tuple[int, ...]]] = set()
     while True:
         vectors = rational_null_space(rows, size)
         test = _NullSpaceTest(vectors, size)
@@ -338,7 +470,18 @@ def fixpoint(
                 basis = basis[rows_in(basis, restrict[name])]
             bases[name] = basis
             stranded = moves & _unreached(qf.exponents, basis, extra)
-            new += [term.row(int(t)) for t in np.flatnonzero(stranded)]
+            exact = (exact_rows or {}).get(name)
+            for t in np.flatnonzero(stranded):
+                key = (name, tuple(int(v) for v in qf.exponents[t]))
+                if key in done:
+                    continue
+                row = None if exact is None else exact.row(key[1])
+                if exact is not None:
+                    done.add(key)
+                if row is None:
+                    new.append(term.row(int(t)))
+                elif row:  # an empty exact row: the term does not depend on W at all
+                    new.append(row)
         if not new:
             return rows, vectors, bases, added
         rows, added = rows + new, True

@@ -11,6 +11,8 @@ B-perp form), which is what keeps the solver's data of order one.
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 
 from ..errors import ArgumentError
@@ -20,6 +22,7 @@ from ..sos.chordal import chordal_cliques, sparsity_graph
 from ..sos.program import SOSConstraint, multiplier_support, quadratic_form
 from ..sos.sets import GeneratorSet
 from .exact_basis import (
+    ExactRows,
     Layout,
     MetricBasis,
     fixpoint,
@@ -300,9 +303,27 @@ class CCMProgram:
                     bases=self._multiplier_bases(name),
                 )
             conditions[name] = (form, len(aux), extra)
-        rows, vectors, bases, added = fixpoint(conditions, rows, layout.size, self.restrict)
+        rows, vectors, bases, added = fixpoint(
+            conditions, rows, layout.size, self.restrict, self._exact_rows(layout)
+        )
         basis = MetricBasis(layout, vectors) if rows else None
         return basis, bases, added or bool(self.restrict)
+
+    def _exact_rows(self, layout: Layout) -> dict[str, ExactRows] | None:
+        """Exact rows of the form's condition for fitted dynamics (bperp, analysis).
+
+        The fits' coefficients are binary floats times rationals such as
+        981/100 and the halfwidths are not dyadic, so the float rows of the
+        scaled condition are roundings of the rows the verifier's exact
+        arithmetic sees; a stranded term must vanish for the exact ones.
+        """
+        model = self.system.model
+        if model is None or self.form.name not in ("bperp", "analysis"):
+            return None
+        T = [[Fraction(v) for v in row] for row in self.form.certificate_congruence(self)]
+        rate = Fraction(float(self._lam)) + Fraction(repr(float(self.rate_offset)))
+        exact = ExactRows(layout, model.exact_fits(), T, rate, self.center, self.halfwidth)
+        return {self.form.condition: exact}
 
     def mean_value(self, p: Polynomial) -> Polynomial:
         """Mean of ``p`` over the unit box in z (its value at 0 for a global
