@@ -304,12 +304,12 @@ class CCMProgram:
                 )
             conditions[name] = (form, len(aux), extra)
         rows, vectors, bases, added = fixpoint(
-            conditions, rows, layout.size, self.restrict, self._exact_rows(layout)
+            conditions, rows, layout.size, self.restrict, self.exact_rows(layout)
         )
         basis = MetricBasis(layout, vectors) if rows else None
         return basis, bases, added or bool(self.restrict)
 
-    def _exact_rows(self, layout: Layout) -> dict[str, ExactRows] | None:
+    def exact_rows(self, layout: Layout) -> dict[str, ExactRows] | None:
         """Exact rows of the form's condition for fitted dynamics (bperp, analysis).
 
         The fits' coefficients are binary floats times rationals such as
