@@ -18,7 +18,7 @@ from ..certificate.forms import form as certificate_form
 from ..certificate.model import Certificate, ExactPolynomial, GramData, SOSConstraintData
 from ..poly import PolyMatrix, to_exact
 
-__all__ = ["build_certificate"]
+__all__ = ["build_certificate", "first_proof_extensions"]
 
 
 def _matrix(M: PolyMatrix, variables) -> tuple[tuple[ExactPolynomial, ...], ...]:
@@ -37,11 +37,17 @@ def _gram(gram) -> GramData:
     return GramData(basis=np.asarray(gram.basis), gram=0.5 * (Q + Q.T))
 
 
+def first_proof_extensions(ccm) -> list:
+    """The extensions whose fields the first, form-only proof needs (``shapes_form``)."""
+    return [ext for ext in ccm.extensions if ext.shapes_form]
+
+
 def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certificate:
     """Assemble the certificate of a solved :class:`~sosccm.ccm.program.CCMProgram`.
 
-    Without `with_extensions` it holds the form and the metric bounds only
-    (a cheap first proof before the extensions compute their fields).
+    Without `with_extensions` it holds the form, the metric bounds and the
+    extensions that shape the form's condition (``shapes_form``) only: a
+    cheap first proof before the other extensions compute their fields.
     """
     system = ccm.system
     states = system.states
@@ -50,7 +56,7 @@ def build_certificate(ccm, sol, result, with_extensions: bool = True) -> Certifi
     claims = _Claims(result, ccm.options.form)
     # The extensions' fields first: they may re-solve their own conditions.
     extensions = {}
-    for ext in ccm.extensions if with_extensions else ():
+    for ext in ccm.extensions if with_extensions else first_proof_extensions(ccm):
         start = time.perf_counter()
         extensions[ext.name] = ext.fields(ccm, sol)
         key = f"extension_{ext.name}"

@@ -31,7 +31,7 @@ from ..sos.solution import SOSSolution, Status
 from ..sos.solvers import solver_class
 from ..verify import check, project_gram
 from .advice import gain_warnings, infeasible_advice
-from .certificate import build_certificate
+from .certificate import build_certificate, first_proof_extensions
 from .extensions import synthesis_extension
 from .objectives import objective_kind
 from .options import CCMOptions, LambdaSearch
@@ -455,7 +455,7 @@ def _outcome(ccm: CCMProgram, sol: SOSSolution, times: dict, candidate: bool = F
     # Extensions may re-solve their own conditions for the metric found:
     # only for a metric whose own conditions are proved.
     report = None
-    if ccm.extensions:
+    if len(first_proof_extensions(ccm)) < len(ccm.extensions):
         result.certificate = build_certificate(ccm, sol, result, with_extensions=False)
         report = _checked(result)
     if report is None or report.proved:

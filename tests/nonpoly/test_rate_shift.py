@@ -110,3 +110,22 @@ def test_zero_or_negative_shift_in_a_certificate_is_refused(shifted):
         doc = _tampered(shifted.certificate, lambda e, v=value: e.update(rate_shift=v))
         with pytest.raises(Exception, match="rate_shift"):
             from_document(doc)
+
+
+def test_a_large_shift_is_proved_with_the_remainder_fields_in_the_first_proof(system):
+    # The shift moves 2 s W into the rate. A first proof of the form's
+    # conditions WITHOUT the remainder's fields checks another claim (rate
+    # lambda, margin eps) whose identity differs from the solved one by
+    # 2 s y'T'WTy: at s = 0.3 that residual broke s_0 (bound -0.8) and the
+    # metric was reported unverified. The remainder shapes the form's
+    # condition, so its fields are in the first proof.
+    from sosccm.ccm.certificate import first_proof_extensions
+    from sosccm.ccm.options import CCMOptions
+    from sosccm.ccm.program import CCMProgram
+
+    result = synthesize(system, extensions={"remainder": {"rate_shift": 0.3}}, **OPTIONS)
+    assert result.verified, result.message
+    assert rate_shift(result.certificate.extensions["remainder"]) == Fraction(3, 10)
+    assert 9.0 < result.certificate.alpha2 < 11.5  # measured 10.16
+    program = CCMProgram(system, CCMOptions(**OPTIONS))
+    assert [e.name for e in first_proof_extensions(program)] == ["remainder"]

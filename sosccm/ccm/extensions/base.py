@@ -47,12 +47,19 @@ class SynthesisExtension(ABC):
         Whether its claim needs ``dW/dx B = 0`` on all of W even when the
         form needs less (form bperp needs only ``Bperp' (d_b W) Bperp = 0``):
         then the program imposes the full condition.
+    shapes_form : bool
+        Whether it changes the form's own condition (its margin or its rate,
+        as ``remainder`` does). Then the first, cheap proof of the form's
+        conditions (before extensions that re-solve their own conditions
+        compute their fields) must carry its fields: without them the
+        certificate states another claim than the one the program imposed.
     """
 
     name: ClassVar[str]
     forms: ClassVar[tuple[str, ...]] = ()
     stage: ClassVar[int] = 1
     full_killing: ClassVar[bool] = False
+    shapes_form: ClassVar[bool] = False
 
     def settings(
         self, value: Mapping[str, Any], system: System, options: CCMOptions

@@ -69,6 +69,7 @@ class RemainderSynthesis(SynthesisExtension):
     """Decision bounds on ``||dW/dx_k||`` and the robust margin of the form's condition."""
 
     name = "remainder"
+    shapes_form = True  # its margin and rate shift are the form's
     forms = ("rho", "bperp", "analysis")
 
     def required(self, system: System) -> bool:
