@@ -1,7 +1,9 @@
 """Benchmark of synthesis with proofs for TRUE trigonometric models (issue 14).
 
 For each system file with sin/cos dynamics (``examples/systems/
-pendulum_true.yaml``, ``benchmarks/pvtol_true.yaml``; optional overrides
+pendulum_true.yaml``, ``examples/systems/pvtol.yaml`` (proved: lambda 0.7,
+condition <= 200), ``benchmarks/pvtol_true.yaml`` (RobustMP's 0.83 /
+132.8, not proved); optional overrides
 ``key=value`` of the metric options), in a
 forked child process so that its peak resident memory is its own:
 
@@ -15,7 +17,7 @@ forked child process so that its peak resident memory is its own:
   margin ``sum_k d_k g_k + 2 D_norm alpha2`` the form's condition carried.
 
 Medians over repeats. Run ``python benchmarks/bench_trig.py [--repeats N]
-[--only pendulum_true,pvtol_true] [--set pvtol_true:lam=0.4 ...]``; the
+[--only pendulum_true,pvtol,pvtol_true] [--set pvtol_true:lam=0.4 ...]``; the
 remainder's rate shift is ``--set pvtol_true:rate_shift=0.01``.
 """
 
@@ -35,10 +37,11 @@ ROOT = Path(__file__).resolve().parents[1]
 # name -> (system file, metric option overrides)
 FILES = {
     "pendulum_true": ROOT / "examples" / "systems" / "pendulum_true.yaml",
+    "pvtol": ROOT / "examples" / "systems" / "pvtol.yaml",
     "pvtol_true": ROOT / "benchmarks" / "pvtol_true.yaml",
 }
-CASES: dict[str, dict] = {"pendulum_true": {}, "pvtol_true": {}}
-ROBUSTMP = {"pvtol_true": (0.83, 132.8)}
+CASES: dict[str, dict] = {"pendulum_true": {}, "pvtol": {}, "pvtol_true": {}}
+ROBUSTMP = {"pvtol": (0.83, 132.8), "pvtol_true": (0.83, 132.8)}
 
 
 def run_case(name: str, overrides: dict) -> dict:

@@ -8,11 +8,11 @@
 # cos without remainder bounds; here the fits carry rigorous remainders and
 # the condition a matching margin (extension remainder), so a proof holds
 # for the true model. x and z enter neither f nor W; the box bounds them
-# only because the remainder enclosures need a box. Not proved yet (at
-# these settings Clarabel ends in NumericalError, as for the polynomial
-# stand-in pvtol_poly.yaml; at easier ones the metric it returns leaves
-# residuals of 1e-35 on stranded terms that the verifier rightly refuses);
-# see benchmarks/README.md.
+# only because the remainder enclosures need a box. RobustMP's target 0.83 /
+# 132.8 is NOT proved (Clarabel: NumericalError; at 0.83 the program looks
+# infeasible up to condition 200); the same model is proved at lambda 0.7
+# with condition <= 200 in examples/systems/pvtol.yaml. See
+# benchmarks/README.md, "Trigonometric models".
 name: pvtol_true
 states: [x, z, phi, vx, vz, phidot]
 inputs: [u1, u2]
