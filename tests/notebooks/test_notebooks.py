@@ -32,7 +32,10 @@ PLOTS = {
     "01_getting_started.ipynb": ["01_tracking.png"],
     "02_theory_check.ipynb": ["02_theory_check.png"],
     "03_python_api.ipynb": ["03_python_api.png"],
+    "04_pvtol.ipynb": ["04_pvtol.png"],
 }
+# Notebooks whose run takes minutes (a PVTOL synthesis): executed with -m slow.
+SLOW = {"04_pvtol.ipynb"}
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +81,9 @@ def test_notebook_is_stored_executed_with_its_plots(name):
     assert all("execution" not in cell.metadata for cell in code), "timings are not stored"
 
 
-@pytest.mark.parametrize("name", sorted(PLOTS))
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(PLOTS)]
+)
 def test_notebook_runs_and_plots(name, kernel_path, tmp_path, monkeypatch):
     monkeypatch.setenv("JUPYTER_PATH", str(kernel_path))
     monkeypatch.setenv("SOSCCM_NOTEBOOK_OUTPUT", str(tmp_path))
@@ -86,7 +91,7 @@ def test_notebook_runs_and_plots(name, kernel_path, tmp_path, monkeypatch):
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     client = nbclient.NotebookClient(
         nb,
-        timeout=180,
+        timeout=600,  # per cell: the PVTOL synthesis takes minutes on two busy cores
         kernel_name=KERNEL,
         resources={"metadata": {"path": str(NOTEBOOKS)}},
     )
