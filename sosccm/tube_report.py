@@ -5,7 +5,8 @@ simulates the runtime controller under an adversarial and a random
 disturbance with ``|w| <= w_max`` (:func:`sosccm.runtime.tube.simulate_in_tube`),
 :func:`plot_tube` draws each state with its certified band
 ``x_ref,i +- sqrt(W_DIAGONAL_BOUNDS[i]) d_bound(t)`` and ``|u - u_ref|``
-with ``1/2 sqrt(CONTROL_GAIN) d_bound(t)``, and :func:`tube_lines` writes
+with ``1/2 sqrt(CONTROL_GAIN) d_bound(t)`` (when the certificate claims a
+control bound; a bperp tube has none), and :func:`tube_lines` writes
 the report's section. The certificate assumes continuous-time feedback; the
 check allows the zero-order-hold margin :func:`hold_margin` (docs/tubes.md).
 """
@@ -119,11 +120,11 @@ def run_tube_checks(
                         )  # fmt: skip
                     )
                 except (FloatingPointError, ArithmeticError, ValueError) as exc:
+                    gain = getattr(metric, "CONTROL_GAIN", None)
+                    size = "" if gain is None else f" (up to 1/2 sqrt(CONTROL_GAIN) = {0.5 * np.sqrt(gain):.3g})"
                     failures.append(
                         f"{kind} from x0 = {np.asarray(x0).tolist()} (dt {dt:g}): {exc}; "
-                        f"the feedback gain (up to 1/2 sqrt(CONTROL_GAIN) = "
-                        f"{0.5 * np.sqrt(metric.CONTROL_GAIN):.3g}) may be too high for "
-                        "this control period"
+                        f"the feedback gain{size} may be too high for this control period"
                     )
     return checks, failures
 
@@ -149,7 +150,7 @@ def plot_tube(metric: Any, checks: Sequence[Any], path: str | os.PathLike[str]) 
                 ax.plot(t, ref, "k:", lw=0.8, label="reference")
             ax.plot(t, res.states[:, i], lw=1.0, label=chk.kind)
         axes[n].plot(t, chk.control_deviation, lw=1.0, label=chk.kind)
-        if k == 0:
+        if k == 0 and chk.control_bound is not None:
             axes[n].plot(t, chk.control_bound, "k--", lw=0.8, label="certified bound")
     for i in range(n):
         axes[i].set(
@@ -171,15 +172,21 @@ def tube_lines(
 ) -> list[str]:
     """The report's section: the certified constants and the runs against them."""
     w = checks[0].w_max if checks else default_disturbance_bound(metric)
+    gain = getattr(metric, "CONTROL_GAIN", None)
+    kappa = "" if gain is None else f", CONTROL_GAIN (kappa) = {gain:.6g}"
+    control = (
+        "no control bound (the form has no rho)"
+        if gain is None
+        else f"control bound {metric.control_bound(1.0):.4g}"
+    )
     lines = [
         "## Certified disturbance tube",
         "",
-        f"W_BW_GAIN (beta) = {metric.W_BW_GAIN:.6g}, CONTROL_GAIN (kappa) = "
-        f"{metric.CONTROL_GAIN:.6g}; per unit w_max: Riemannian radius "
+        f"W_BW_GAIN (beta) = {metric.W_BW_GAIN:.6g}{kappa}; per unit w_max: Riemannian radius "
         f"{np.sqrt(metric.W_BW_GAIN) / metric.LAMBDA:.4g}, Euclidean radius "
         f"{metric.tube_radius(1.0):.4g}, per-state radii "
-        f"{', '.join(f'{r:.4g}' for r in metric.state_tube_radii(1.0))}, control bound "
-        f"{metric.control_bound(1.0):.4g} (continuous-time feedback; docs/tubes.md).",
+        f"{', '.join(f'{r:.4g}' for r in metric.state_tube_radii(1.0))}, {control} "
+        "(continuous-time feedback; docs/tubes.md).",
         "",
         "| run | w_max | inside | max d / bound | max error / radius |",
         "| --- | --- | --- | --- | --- |",

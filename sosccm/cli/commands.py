@@ -500,7 +500,8 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
         "mode": mode,
         "tube_radius": metric.tube_radius(w_max),
         "state_tube_radii": [float(r) for r in metric.state_tube_radii(w_max)],
-        "control_bound": metric.control_bound(w_max),
+        # None: the certificate claims no control bound (a form without rho).
+        "control_bound": metric.control_bound(w_max) if hasattr(metric, "control_bound") else None,
         "plot": str(out) if checks else None,
         "runs": runs,
         "failures": failures,
@@ -508,7 +509,12 @@ def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
     lines = [
         f"{args.module}: |w| <= {w_max:g}, certified tube radius {summary['tube_radius']:.4g} "
         f"(per state {', '.join(f'{r:.4g}' for r in summary['state_tube_radii'])}), "
-        f"control bound {summary['control_bound']:.4g} (VERIFIED = {metric.VERIFIED})"
+        + (
+            "no control bound (the form has no rho)"
+            if summary["control_bound"] is None
+            else f"control bound {summary['control_bound']:.4g}"
+        )
+        + f" (VERIFIED = {metric.VERIFIED})"
     ]
     lines += [
         f"  {r['kind']} from {r['x0']}: {'inside' if r['inside'] else 'OUTSIDE'} the tube, "

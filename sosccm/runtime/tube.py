@@ -26,7 +26,9 @@ The Riemannian distance is measured by the controller's path energy
 (``d <= sqrt(E)``, so the check is conservative) and compared with the
 certificate's ``riemannian_bound(t, d0, w_max)``; the Euclidean error with
 ``sqrt(ALPHA2) riemannian_bound``; the feedback ``|u - u_ref|`` with
-``1/2 sqrt(CONTROL_GAIN) riemannian_bound``. The certificate assumes
+``1/2 sqrt(CONTROL_GAIN) riemannian_bound`` when the certificate claims a
+control bound (form rho; a bperp tube has none, and the feedback is then
+reported but not checked). The certificate assumes
 continuous-time feedback: with a zero-order hold of period ``dt`` the check
 allows the margin ``hold_margin`` (relative), see ``docs/tubes.md``.
 """
@@ -70,10 +72,13 @@ class TubeCheck:
         The certified ``riemannian_bound(t, d0, w_max)``.
     error, error_bound : ndarray, shape (T,)
         ``|x - x_ref|`` and ``sqrt(ALPHA2) distance_bound``.
-    control_deviation, control_bound : ndarray, shape (T,)
-        ``|u - u_ref|`` and ``1/2 sqrt(CONTROL_GAIN) distance_bound``.
+    control_deviation : ndarray, shape (T,)
+        ``|u - u_ref|``.
+    control_bound : ndarray, shape (T,), or None
+        ``1/2 sqrt(CONTROL_GAIN) distance_bound``; None when the certificate
+        claims no control bound (a form without rho).
     inside : bool
-        Whether distance, error and control deviation stay within their
+        Whether distance, error and (if bounded) control deviation stay within their
         bounds (times ``1 + hold_margin``) at every sample.
     fraction : float
         ``max_t distance / distance_bound`` after the first sample: how much of the
@@ -90,7 +95,7 @@ class TubeCheck:
     error: np.ndarray
     error_bound: np.ndarray
     control_deviation: np.ndarray
-    control_bound: np.ndarray
+    control_bound: np.ndarray | None
     inside: bool
     fraction: float
     error_fraction: float
@@ -198,7 +203,7 @@ def simulate_in_tube(
     -------
     TubeCheck
     """
-    for name in ("riemannian_bound", "tube_radius", "control_bound"):
+    for name in ("riemannian_bound", "tube_radius"):
         if not callable(getattr(metric, name, None)):
             raise ValueError(f"the metric module has no {name}: it carries no certified tube")
     check_tube_controller(metric, controller)
@@ -220,12 +225,13 @@ def simulate_in_tube(
     error = np.linalg.norm(result.states - result.reference.states, axis=1)
     error_bound = np.sqrt(metric.ALPHA2) * bound
     deviation = np.linalg.norm(result.inputs - result.reference.inputs, axis=1)
-    control = 0.5 * np.sqrt(metric.CONTROL_GAIN) * bound
+    gain = getattr(metric, "CONTROL_GAIN", None)
+    control = None if gain is None else 0.5 * np.sqrt(gain) * bound
     widen = 1.0 + hold_margin
     inside = bool(
         np.all(distance <= widen * bound + 1e-12)
         and np.all(error <= widen * error_bound + 1e-12)
-        and np.all(deviation <= widen * control + 1e-12)
+        and (control is None or np.all(deviation <= widen * control + 1e-12))
     )
     later = slice(1, None)
     fraction = float(np.max(distance[later] / np.maximum(bound[later], 1e-300), initial=0.0))

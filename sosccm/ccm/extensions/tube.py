@@ -6,7 +6,9 @@ scaled domain (``x = c + H z``, ``W_z = H^-1 W_x H^-1``, ``B_z = H^-1 B``,
 
 * ``tube_disturbance``: ``[[W_z, Bw_z], [Bw_z', beta I]] >= 0``, which is
   ``T' [[W_x, Bw], [Bw', beta I]] T`` with ``T = blockdiag(H^-1, I)``;
-* ``tube_control``: ``[[W_z, rho B_z], [rho B_z', kappa I]] >= 0`` (same T);
+* ``tube_control``: ``[[W_z, rho B_z], [rho B_z', kappa I]] >= 0`` (same T),
+  only for a form with a multiplier rho (``rho``); without one (``bperp``,
+  run by the min-norm law) there is no kappa and no such condition;
 * ``tube_state_<i>``: ``(s_i - W_x,ii) / h_i^2 >= 0`` (``T = [[1 / h_i]]``),
 
 linear in (W, rho, beta, kappa, s). For a non-polynomial Bw
@@ -88,7 +90,7 @@ class TubeSynthesis(SynthesisExtension):
     """The tube's decision variables and conditions (module docstring)."""
 
     name = "tube"
-    forms = ("rho",)
+    forms = ("rho", "bperp")
 
     def settings(self, value: Mapping[str, Any], system: Any, options: Any) -> dict[str, Any]:
         unknown = sorted(set(value) - {"control_weight", "lambda_search"})
@@ -130,11 +132,10 @@ class TubeSynthesis(SynthesisExtension):
             ],
             states,
         )
-        rhoB = program.B.map(lambda e: e * rho)
-        out = {
-            DISTURBANCE: schur(W, Bw, as_polynomial(beta, states)),
-            CONTROL: schur(W, rhoB, as_polynomial(kappa, states)),
-        }
+        out = {DISTURBANCE: schur(W, Bw, as_polynomial(beta, states))}
+        if rho is not None:
+            rhoB = program.B.map(lambda e: e * rho)
+            out[CONTROL] = schur(W, rhoB, as_polynomial(kappa, states))
         for i, s in enumerate(bounds):
             corner = as_polynomial(s, states).scale(1.0 / h[i] ** 2)
             out[f"{STATE_PREFIX}{i}"] = PolyMatrix([[corner - W.entries[i, i]]], states)
@@ -166,12 +167,15 @@ class TubeSynthesis(SynthesisExtension):
         program.impose(G, DISTURBANCE)
         # kappa ~ rho^2 B' M B: the mean of rho is its convex (linear) proxy.
         weight = program.options.extensions[self.name]["control_weight"]
+        if weight and program.rho is None:
+            raise OptionError("extensions.tube.control_weight", "the form has no rho to weigh")
         own["objective"] = beta + program.mean_value(program.rho).scale(weight) if weight else beta
 
     def condition_names(self, program: Any) -> tuple[str, ...]:
-        """Its conditions: disturbance, control and one per state."""
+        """Its conditions: disturbance, control (a form with rho only) and one per state."""
         n = program.system.nstates
-        return (DISTURBANCE, CONTROL, *(f"{STATE_PREFIX}{i}" for i in range(n)))
+        control = (CONTROL,) if program.rho is not None else ()
+        return (DISTURBANCE, *control, *(f"{STATE_PREFIX}{i}" for i in range(n)))
 
     def certificate_conditions(self, program: Any) -> tuple[str, ...]:
         # Without the re-solve's data the certificate lacks them and is not proved.
@@ -188,8 +192,8 @@ class TubeSynthesis(SynthesisExtension):
         T = np.diag([*(1.0 / h), *([sigma] * k)])
         return T.tolist()
 
-    def estimates(self, program: Any, W: PolyMatrix, rho: Polynomial) -> list[float]:
-        """Sampled suprema of ``Bw' W^-1 Bw``, ``rho^2 B' W^-1 B`` and ``W_ii`` (user units)."""
+    def estimates(self, program: Any, W: PolyMatrix, rho: Polynomial | None) -> dict[str, float]:
+        """Sampled suprema of ``Bw' W^-1 Bw``, ``rho^2 B' W^-1 B`` and ``W_ii`` (user units), by condition."""
         system, h, c = program.system, program.halfwidth, program.center
         points = system.domain.sample(ESTIMATE_SAMPLES, np.random.default_rng(0))
         z = (np.atleast_2d(points) - c) / h
@@ -205,12 +209,13 @@ class TubeSynthesis(SynthesisExtension):
 
         Wv = values(W)
         mats = self.matrices(program, W, rho, 0.0, 0.0, [0.0] * n)
-        out = []
+        out = {}
         for name in (DISTURBANCE, CONTROL):
-            C = values(mats[name])[:, :n, n:]
-            S = np.einsum("nik,nij,njl->nkl", C, np.linalg.inv(Wv), C)
-            out.append(float(np.max(np.linalg.eigvalsh(S))))
-        out += [float(np.max(Wv[:, i, i]) * h[i] ** 2) for i in range(n)]
+            if name in mats:
+                C = values(mats[name])[:, :n, n:]
+                S = np.einsum("nik,nij,njl->nkl", C, np.linalg.inv(Wv), C)
+                out[name] = float(np.max(np.linalg.eigvalsh(S)))
+        out.update({f"{STATE_PREFIX}{i}": float(np.max(Wv[:, i, i]) * h[i] ** 2) for i in range(n)})
         return out
 
     def tighten(self, program: Any, solution: Any) -> dict[str, Any] | None:
@@ -227,14 +232,17 @@ class TubeSynthesis(SynthesisExtension):
         """
         if solution is None or solution.x is None:
             return None
-        W, rho = program.W.assign(solution.x), program.rho.assign(solution.x)
+        W = program.W.assign(solution.x)
+        rho = None if program.rho is None else program.rho.assign(solution.x)
         states = program.system.states
         n = program.system.nstates
         estimates = self.estimates(program, W, rho)
         out: dict[str, Any] = {}
         opts = program.options
-        for k, name in enumerate(self.condition_names(program)):
-            estimate = max(estimates[k], 1e-12)
+        slots = (DISTURBANCE, CONTROL, *(f"{STATE_PREFIX}{i}" for i in range(n)))
+        for name in self.condition_names(program):
+            k = slots.index(name)
+            estimate = max(estimates[name], 1e-12)
             sigma = 1.0 / np.sqrt(estimate)
             sos = SOSProgram(states)
             q = sos.new_scalar("tube_q")
@@ -275,17 +283,19 @@ class TubeSynthesis(SynthesisExtension):
         names = self.condition_names(program)
         # A failed re-solve leaves the conditions out of the certificate, which
         # the verifier then refuses (required_constraints); the numbers are moot.
-        values = [1.0] * len(names) if tight is None else [tight[c][2] for c in names]
+        values = {c: 1.0 if tight is None else tight[c][2] for c in names}
 
         def up(value: float) -> float:
             return float(np.nextafter(max(value, 0.0) * (1 + ROUND_UP), np.inf))
 
         out: dict[str, Any] = {
-            "beta": up(values[0]),
-            "kappa": up(values[1]),
-            "state_bounds": tuple(up(v) for v in values[2:]),
+            "beta": up(values[DISTURBANCE]),
+            "state_bounds": tuple(up(v) for c, v in values.items() if c.startswith(STATE_PREFIX)),
             "disturbances": int(program.system.Bw.shape[1]),
         }
+        # No rho (form bperp): no control bound is claimed.
+        if CONTROL in values:
+            out["kappa"] = up(values[CONTROL])
         model = program.system.Bw_model
         if model is not None:
             alpha1 = program.alpha1

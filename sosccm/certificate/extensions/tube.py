@@ -6,7 +6,10 @@ With ``x' = f(x) + B(x) u + Bw(x) w``, ``|w(t)| <= w_max`` and a CCM of rate
 * ``tube_disturbance``: ``[[W, Bw], [Bw', beta I_p]] >= 0``, i.e.
   ``Bw' M Bw <= beta I`` (Schur complement, W > 0 by ``metric_lower``);
 * ``tube_control``: ``[[W, rho B], [rho B', kappa I_m]] >= 0``, i.e.
-  ``rho^2 B' M B <= kappa I``;
+  ``rho^2 B' M B <= kappa I``, only when ``kappa`` is given (form ``rho``; a
+  ``bperp`` metric has no rho, so its certificate claims no control bound,
+  and the generated module then exports no ``CONTROL_GAIN`` and no
+  ``control_bound``);
 * ``tube_state_<i>``: ``s_i - W_ii >= 0`` (per-state bounds of W).
 
 All with margin 0 and congruence ``blockdiag(H^-1, I)`` (``H^-1`` restricted
@@ -94,16 +97,18 @@ def _read_fit(data: Any, n: int, p: int, where: str) -> dict[str, Any]:
 
 
 class Tube(Extension):
-    """The disturbance tube and control bound of the rho form (module docstring)."""
+    """The disturbance tube (forms rho and bperp) and control bound (rho only; module docstring)."""
 
     name = "tube"
-    forms = ("rho",)
+    forms = ("rho", "bperp")
 
     def read(self, data: Mapping[str, Any], cert_shape: tuple[int, int], where: str) -> dict:
         n, m = cert_shape
         only_keys(data, ("beta", "kappa", "state_bounds", "disturbances", "disturbance_fit"), where)
         out: dict[str, Any] = {}
         for key in ("beta", "kappa"):
+            if key == "kappa" and data.get(key) is None:
+                continue  # no control bound claimed (a form without rho)
             value = parse_number(require(data, key, where), join(where, key))
             if value <= 0:
                 raise CertificateError(f"{join(where, key)}: must be > 0, got {value}")
@@ -122,17 +127,16 @@ class Tube(Extension):
             out["disturbance_fit"] = _read_fit(
                 data["disturbance_fit"], n, p, join(where, "disturbance_fit")
             )
-        if m == 0:
+        if m == 0 and "kappa" in out:
             raise CertificateError(f"{where}: the control bound needs inputs")
         return out
 
     def write(self, fields: Mapping[str, Any]) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "beta": format_number(fields["beta"]),
-            "kappa": format_number(fields["kappa"]),
-            "state_bounds": [format_number(b) for b in fields["state_bounds"]],
-            "disturbances": int(fields["disturbances"]),
-        }
+        out: dict[str, Any] = {"beta": format_number(fields["beta"])}
+        if fields.get("kappa") is not None:
+            out["kappa"] = format_number(fields["kappa"])
+        out["state_bounds"] = [format_number(b) for b in fields["state_bounds"]]
+        out["disturbances"] = int(fields["disturbances"])
         fit = fields.get("disturbance_fit")
         if fit is not None:
             out["disturbance_fit"] = {
@@ -146,7 +150,8 @@ class Tube(Extension):
 
     def conditions(self, fields: Mapping[str, Any]) -> tuple[str, ...]:
         n = len(fields["state_bounds"])
-        return (DISTURBANCE, CONTROL, *(f"{STATE_PREFIX}{i}" for i in range(n)))
+        control = (CONTROL,) if fields.get("kappa") is not None else ()
+        return (DISTURBANCE, *control, *(f"{STATE_PREFIX}{i}" for i in range(n)))
 
     def rows_of(self, condition: str, n: int, m: int, fields: Mapping[str, Any]) -> int:
         if condition == DISTURBANCE:
@@ -162,18 +167,22 @@ class Tube(Extension):
 
     def module_constants(self, cert: Any) -> dict[str, Any]:
         fields = cert.extensions[self.name]
-        return {
-            "W_BW_GAIN": upper_float(fields["beta"]),
-            "CONTROL_GAIN": upper_float(fields["kappa"]),
-            "W_DIAGONAL_BOUNDS": tuple(upper_float(b) for b in fields["state_bounds"]),
-        }
+        out = {"W_BW_GAIN": upper_float(fields["beta"])}
+        if fields.get("kappa") is not None:
+            out["CONTROL_GAIN"] = upper_float(fields["kappa"])
+        out["W_DIAGONAL_BOUNDS"] = tuple(upper_float(b) for b in fields["state_bounds"])
+        return out
 
     def module_names(self, cert: Any) -> tuple[str, ...]:
-        return ("control_bound", "riemannian_bound", "state_tube_radii", "tube_radius")
+        control = ("control_bound",) if _has_kappa(cert) else ()
+        return (*control, "riemannian_bound", "state_tube_radii", "tube_radius")
 
     def module_source(self, cert: Any) -> list[str]:
         fit = cert.extensions[self.name].get("disturbance_fit")
-        return self._tube_source() + ([] if fit is None else _true_bw_source(fit, cert.nstates))
+        lines = self._tube_source()
+        if not _has_kappa(cert):
+            lines = lines[: lines.index("def control_bound(w_max, d0=0.0):") - 2]
+        return lines + ([] if fit is None else _true_bw_source(fit, cert.nstates))
 
     def _tube_source(self) -> list[str]:
         w = f"(1.0 + {FLOAT_WIDENING!r})"
@@ -214,17 +223,36 @@ class Tube(Extension):
                 f"gain {float(fit['beta_fit']):.6g}; W_BW_GAIN >= (sqrt(that) + ||e||_F / sqrt(ALPHA1))^2.",
             ]
         )
-        return extra + [
-            "Extension tube, on the domain:",
-            "    [[W, Bw], [Bw', W_BW_GAIN I]] >= 0,  [[W, rho B], [rho B', CONTROL_GAIN I]] >= 0,",
-            "    W_ii <= W_DIAGONAL_BOUNDS[i];",
-            "so for |w| <= w_max, while x stays in the domain, with a continuous-time",
-            "feedback that enforces dE/dt <= -2 LAMBDA E along the geodesic (the geodesic",
-            "path integral, or min_norm at rate LAMBDA): d(t) <= riemannian_bound(t, d(0), w_max), i.e.",
-            "d0 e^(-LAMBDA t) + sqrt(W_BW_GAIN) w_max / LAMBDA (1 - e^(-LAMBDA t)),",
-            "|x - x_ref| <= sqrt(ALPHA2) d, |x_i - x_ref,i| <= sqrt(W_DIAGONAL_BOUNDS[i]) d",
-            "and |u - u_ref| <= 1/2 sqrt(CONTROL_GAIN) d.",
-        ]
+        if _has_kappa(cert):
+            control = [
+                "    [[W, Bw], [Bw', W_BW_GAIN I]] >= 0,  [[W, rho B], [rho B', CONTROL_GAIN I]] >= 0,",
+            ]
+            last = [
+                "|x - x_ref| <= sqrt(ALPHA2) d, |x_i - x_ref,i| <= sqrt(W_DIAGONAL_BOUNDS[i]) d",
+                "and |u - u_ref| <= 1/2 sqrt(CONTROL_GAIN) d.",
+            ]
+        else:
+            control = ["    [[W, Bw], [Bw', W_BW_GAIN I]] >= 0,"]
+            last = [
+                "|x - x_ref| <= sqrt(ALPHA2) d and |x_i - x_ref,i| <= sqrt(W_DIAGONAL_BOUNDS[i]) d",
+                "(no control bound: the form has no rho, so none is claimed).",
+            ]
+        return (
+            extra
+            + ["Extension tube, on the domain:", *control, "    W_ii <= W_DIAGONAL_BOUNDS[i];"]
+            + [
+                "so for |w| <= w_max, while x stays in the domain, with a continuous-time",
+                "feedback that enforces dE/dt <= -2 LAMBDA E along the geodesic (the geodesic",
+                "path integral, or min_norm at rate LAMBDA): d(t) <= riemannian_bound(t, d(0), w_max), i.e.",
+                "d0 e^(-LAMBDA t) + sqrt(W_BW_GAIN) w_max / LAMBDA (1 - e^(-LAMBDA t)),",
+            ]
+            + last
+        )
+
+
+def _has_kappa(cert: Any) -> bool:
+    """Whether the certificate claims a control bound (kappa)."""
+    return cert.extensions["tube"].get("kappa") is not None
 
 
 def _true_bw_source(fit: Mapping[str, Any], n: int) -> list[str]:

@@ -1,7 +1,8 @@
 """Verifier of extension ``tube``: the exact matrices of the tube's three kinds of condition.
 
 ``tube_disturbance``: ``[[W, Bw], [Bw', beta I_p]]``; ``tube_control``:
-``[[W, rho B], [rho B', kappa I_m]]``; ``tube_state_<i>``: ``[[s_i - W_ii]]``,
+``[[W, rho B], [rho B', kappa I_m]]`` (only with kappa, for a form with
+rho: a claimed kappa without rho is refused); ``tube_state_<i>``: ``[[s_i - W_ii]]``,
 each claimed ``>= 0`` on the domain (margin 0). With ``W >= alpha1 I > 0``
 (``metric_lower``) the Schur complements give ``Bw' W^-1 Bw <= beta I`` and
 ``rho^2 B' W^-1 B <= kappa I``.
@@ -62,9 +63,10 @@ class TubeVerifier(ExactExtension):
         out: dict[str, PolyMatrix] = {}
         Bw = exact_matrix(cert.Bw) if cert.Bw is not None else [[] for _ in range(n)]
         out[DISTURBANCE] = schur_block(parts.W, Bw, const(disturbance_corner(fields), n))
-        rho = from_exact(cert.fields["rho"])
-        rhoB = [[mul(rho, b) for b in row] for row in exact_matrix(cert.B)]
-        out[CONTROL] = schur_block(parts.W, rhoB, const(fields["kappa"], n))
+        if fields.get("kappa") is not None and "rho" in cert.fields:
+            rho = from_exact(cert.fields["rho"])
+            rhoB = [[mul(rho, b) for b in row] for row in exact_matrix(cert.B)]
+            out[CONTROL] = schur_block(parts.W, rhoB, const(fields["kappa"], n))
         for i, bound in enumerate(fields["state_bounds"]):
             entry = scale(parts.W[i][i], -1)
             add_into(entry, const(bound, n))
@@ -82,6 +84,11 @@ class TubeVerifier(ExactExtension):
             bad.append(f"lambda = {cert.lam} must be > 0 for a tube")
         if cert.alpha2 is None:
             bad.append("the tube's Euclidean radius needs alpha2")
+        if fields.get("kappa") is not None and "rho" not in cert.fields:
+            bad.append(
+                f"a control bound kappa is claimed, but form {cert.form} has no rho to bound "
+                "(tube_control cannot be proved)"
+            )
         message = "; ".join(bad) or "Bw, lambda and alpha2 fit the tube"
         out = [CheckResult("tube", not bad, message)]
         if fields.get("disturbance_fit") is not None:
