@@ -121,7 +121,11 @@ def run_tube_checks(
                     )
                 except (FloatingPointError, ArithmeticError, ValueError) as exc:
                     gain = getattr(metric, "CONTROL_GAIN", None)
-                    size = "" if gain is None else f" (up to 1/2 sqrt(CONTROL_GAIN) = {0.5 * np.sqrt(gain):.3g})"
+                    size = (
+                        ""
+                        if gain is None
+                        else f" (up to 1/2 sqrt(CONTROL_GAIN) = {0.5 * np.sqrt(gain):.3g})"
+                    )
                     failures.append(
                         f"{kind} from x0 = {np.asarray(x0).tolist()} (dt {dt:g}): {exc}; "
                         f"the feedback gain{size} may be too high for this control period"
