@@ -24,6 +24,7 @@ from ._files import atomic_savefig
 
 __all__ = [
     "has_tube",
+    "default_tube_mode",
     "hold_margin",
     "default_disturbance_bound",
     "run_tube_checks",
@@ -39,6 +40,18 @@ HOLD_FACTOR = 2.0
 def has_tube(metric: Any) -> bool:
     """Whether the module carries a certified tube."""
     return callable(getattr(metric, "tube_radius", None))
+
+
+def default_tube_mode(metric: Any) -> str:
+    """The first tube-covered controller mode the module supports (geodesic, else min_norm).
+
+    A B-perp module supports only min_norm (``CONTROLLER_MODES``); a module
+    without that list is taken to support geodesic.
+    """
+    from .runtime.tube import TUBE_MODES
+
+    supported = tuple(getattr(metric, "CONTROLLER_MODES", ("geodesic",)))
+    return next((m for m in TUBE_MODES if m in supported), TUBE_MODES[0])
 
 
 def hold_margin(metric: Any, dt: float) -> float:
@@ -75,7 +88,7 @@ def run_tube_checks(
     horizon: float = 5.0,
     dt: float | None = None,
     kinds: Sequence[str] = ("adversarial", "random"),
-    mode: str = "geodesic",
+    mode: str | None = None,
     x0s: Sequence[Sequence[float]] | None = None,
 ) -> tuple[list[Any], list[str]]:
     """One :class:`~sosccm.runtime.tube.TubeCheck` per (initial state, kind), and the failures.
@@ -83,7 +96,8 @@ def run_tube_checks(
     The initial states default to the reference's (zero initial error); the
     control period to ``horizon / 2000``. `mode` is one of
     :data:`sosccm.runtime.tube.TUBE_MODES` (geodesic or min_norm: both
-    enforce the geodesic energy decrease the tube needs). A run that
+    enforce the geodesic energy decrease the tube needs); default
+    :func:`default_tube_mode` (min_norm for a B-perp module). A run that
     diverges (a sampled loop whose gain is too high for the period, say) is
     a failure line, not an exception.
     """
@@ -92,6 +106,7 @@ def run_tube_checks(
     from .runtime import CCMController
     from .runtime.tube import TUBE_MODES, simulate_in_tube
 
+    mode = default_tube_mode(metric) if mode is None else mode
     if mode not in TUBE_MODES:
         raise ValueError(f"mode {mode!r}: the certified tube covers {', '.join(TUBE_MODES)}")
 

@@ -458,14 +458,14 @@ def simulate(args, progress: _io.Progress) -> int:
 def _simulate_tube(args, metric, x0s, out: Path, progress: _io.Progress) -> int:
     """``simulate --disturbance-bound W_MAX``: closed loops against the certified tube."""
     from sosccm.runtime.tube import KINDS, TUBE_MODES
-    from sosccm.tube_report import has_tube, plot_tube, run_tube_checks
+    from sosccm.tube_report import default_tube_mode, has_tube, plot_tube, run_tube_checks
 
     w_max = args.disturbance_bound
     if not has_tube(metric):
         raise UsageError(f"{args.module}: the module carries no certified tube (extension tube)")
     if not 0 <= w_max <= MAX_MAGNITUDE:
         raise UsageError(f"--disturbance-bound must be in [0, {MAX_MAGNITUDE:g}], found {w_max}")
-    mode = args.mode or "geodesic"
+    mode = args.mode or default_tube_mode(metric)
     if mode not in TUBE_MODES:
         raise UsageError(
             f"--disturbance-bound: the tube is certified for the modes {', '.join(TUBE_MODES)} "

@@ -9,7 +9,8 @@ from cli_helpers import EXAMPLES, run_cli
 
 # Seconds on a laptop; the heavy ones (30 s and more) run only with -m slow.
 # van_der_pol_cycle is also proved by tests/ccm/test_van_der_pol_cycle.py (slow),
-# pvtol by tests/nonpoly/test_pvtol_example.py (slow, about two minutes).
+# pvtol by tests/nonpoly/test_pvtol_example.py (slow, about two minutes),
+# pvtol_tube (150 s) by tests/integration/test_tube_pvtol.py (slow).
 HEAVY: set[str] = {"tube_mpc", "van_der_pol_cycle", "pvtol", "pvtol_tube"}
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
 

@@ -28,7 +28,7 @@ from sosccm.codegen import load_metric_module, write_metric_module
 from sosccm.errors import OptionError
 from sosccm.runtime import CCMController, Reference
 from sosccm.runtime.tube import simulate_in_tube
-from sosccm.tube_report import tube_lines
+from sosccm.tube_report import run_tube_checks, tube_lines
 from sosccm.verify import check
 
 X1, X2 = sp.symbols("x1 x2")
@@ -119,10 +119,19 @@ def test_cli_simulate_bperp_tube(bperp, capsys):
     _, _, out = bperp
     path = next(out.glob("*_metric.py"))
     args = ["simulate", str(path), "--disturbance-bound", "0.3", "--horizon", "2"]
-    assert main([*args, "--dt", "0.004", "--mode", "min_norm", "--json"]) == 0
+    # No --mode: a B-perp module's only tube mode, min_norm, is the default.
+    assert main([*args, "--dt", "0.004", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["control_bound"] is None
+    assert summary["mode"] == "min_norm" and summary["control_bound"] is None
     assert all(r["inside"] for r in summary["runs"])
+
+
+def test_report_section_runs_min_norm(bperp):
+    # The synthesis report's tube section (run_tube_checks, default mode).
+    _, module, _ = bperp
+    checks, failures = run_tube_checks(module, 0.3, horizon=2.0, dt=0.004)
+    assert not failures and [c.kind for c in checks] == ["adversarial", "random"]
+    assert all(c.inside and c.control_bound is None for c in checks)
 
 
 def test_control_weight_needs_rho():
