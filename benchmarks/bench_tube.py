@@ -41,7 +41,11 @@ EXAMPLES = HERE.parent / "examples" / "systems"
 
 @dataclass(frozen=True)
 class Case:
-    """One benchmark: a system file, overrides of its ``metric`` keys, a grid size."""
+    """One benchmark: a system file, overrides of its ``metric`` keys, a grid size.
+
+    ``axes`` names the states the grid spans (the others are 0): those W and
+    Bw depend on, for a system whose full grid would be too large.
+    """
 
     label: str
     file: str
@@ -49,6 +53,7 @@ class Case:
     grid: int
     quick: bool = True
     extra: dict | None = None
+    axes: tuple[str, ...] | None = None
 
 
 CASES = (
@@ -69,6 +74,14 @@ CASES = (
     ),
     Case("tube_mpc (RobustMP TubeMPC), objective condition", "tube_mpc.yaml", {}, 301, quick=False),
     Case("tube_mpc, objective tube", "tube_mpc.yaml", {"objective": "tube"}, 301, quick=False),
+    Case(
+        "pvtol_tube (true model, Bw = (0, 0, 0, cos phi, -sin phi, 0), form bperp: no kappa)",
+        "pvtol_tube.yaml",
+        {},
+        201,
+        quick=False,
+        axes=("phi", "vx"),
+    ),
 )
 
 
@@ -76,31 +89,38 @@ def _spec(case: Case, with_tube: bool):
     data = yaml.safe_load((EXAMPLES / case.file).read_text())
     data = copy.deepcopy({**data, **(case.extra or {})})
     metric = {**data["metric"], **case.metric}
-    metric.pop("extensions", None)
-    if with_tube:
-        metric["extensions"] = {"tube": {}}
-    elif metric.get("objective") == "tube":
+    # The other extensions (remainder, say) stay: the same options but the tube.
+    others = {k: v for k, v in (metric.pop("extensions", None) or {}).items() if k != "tube"}
+    metric["extensions"] = {**others, "tube": {}} if with_tube else others
+    if not with_tube and metric.get("objective") == "tube":
         metric["objective"] = "condition"
     data["metric"] = metric
     return parse_system_dict(data, source=case.file)
 
 
-def sampled(module, points: int) -> dict:
-    """Dense-grid suprema of the module's Bw' M Bw, rho^2 B' M B and W_ii."""
+def sampled(module, points: int, axes: tuple[str, ...] | None = None) -> dict:
+    """Dense-grid suprema of the module's Bw' M Bw, rho^2 B' M B (if it has rho) and W_ii.
+
+    The grid spans the states `axes` (default all), the others at 0.
+    """
     lo, hi = np.asarray(module.DOMAIN_BOX, float)
-    axes = [np.linspace(lo[i], hi[i], points) for i in range(lo.size)]
-    x = np.stack(np.meshgrid(*axes), -1).reshape(-1, lo.size)
+    names = list(module.STATE_NAMES)
+    spans = range(lo.size) if axes is None else [names.index(a) for a in axes]
+    grid = np.stack(np.meshgrid(*[np.linspace(lo[i], hi[i], points) for i in spans]), -1)
+    x = np.zeros((grid[..., 0].size, lo.size))
+    x[:, list(spans)] = grid.reshape(-1, len(spans))
     W = module.W(x)
     M = np.linalg.inv(W)
     Bw, B = module.Bw(x), module.B(x)
-    rho = np.asarray(module.rho(x)).reshape(-1)
-    return {
+    out = {
         "beta": float(np.linalg.eigvalsh(np.swapaxes(Bw, 1, 2) @ M @ Bw).max()),
-        "kappa": float(
-            (rho**2 * np.linalg.eigvalsh(np.swapaxes(B, 1, 2) @ M @ B).max(axis=1)).max()
-        ),
         "diag": W[:, np.arange(lo.size), np.arange(lo.size)].max(axis=0).tolist(),
     }
+    if hasattr(module, "CONTROL_GAIN"):  # form rho: the control bound
+        rho = np.asarray(module.rho(x)).reshape(-1)
+        gains = np.linalg.eigvalsh(np.swapaxes(B, 1, 2) @ M @ B).max(axis=1)
+        out["kappa"] = float((rho**2 * gains).max())
+    return out
 
 
 def _run(case: Case, with_tube: bool) -> tuple[float, object]:
@@ -131,18 +151,21 @@ def measure(cases=CASES, repeats: int = 1) -> list[dict]:
             with tempfile.TemporaryDirectory() as tmp:
                 path = write_metric_module(result.certificate, tmp, check(result.certificate))
                 module = load_metric_module(path)
-                s = sampled(module, case.grid)
+                s = sampled(module, case.grid, case.axes)
                 row.update(
                     beta=module.W_BW_GAIN,
                     beta_sampled=s["beta"],
-                    kappa=module.CONTROL_GAIN,
-                    kappa_sampled=s["kappa"],
                     diag_ratio=max(
                         b / v for b, v in zip(module.W_DIAGONAL_BOUNDS, s["diag"], strict=True)
                     ),
                     radius=module.tube_radius(1.0),
-                    control=module.control_bound(1.0),
                 )
+                if "kappa" in s:
+                    row.update(
+                        kappa=module.CONTROL_GAIN,
+                        kappa_sampled=s["kappa"],
+                        control=module.control_bound(1.0),
+                    )
         rows.append(row)
     return rows
 
@@ -157,11 +180,16 @@ def format_rows(rows: list[dict]) -> str:
     ]
     for r in rows:
         if "beta" in r:
+            kappa, control = "none (no rho)", "none"
+            if "kappa" in r:
+                kappa = (
+                    f"{r['kappa']:.5g} / {r['kappa_sampled']:.5g} "
+                    f"({r['kappa'] / r['kappa_sampled']:.4f})"
+                )
+                control = f"{r['control']:.4g}"
             consts = (
                 f"{r['beta']:.5g} / {r['beta_sampled']:.5g} ({r['beta'] / r['beta_sampled']:.4f}) | "
-                f"{r['kappa']:.5g} / {r['kappa_sampled']:.5g} "
-                f"({r['kappa'] / r['kappa_sampled']:.4f}) | {r['diag_ratio']:.4f} | "
-                f"{r['radius']:.4g} | {r['control']:.4g}"
+                f"{kappa} | {r['diag_ratio']:.4f} | {r['radius']:.4g} | {control}"
             )
         else:
             consts = " | | | | "

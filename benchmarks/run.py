@@ -375,10 +375,9 @@ def group_tube(quick: bool) -> list[dict]:
     for r in bench_tube.measure(cases):
         ratios = ""
         if "beta" in r:
-            ratios = (
-                f", beta/sampled {r['beta'] / r['beta_sampled']:.4f}, "
-                f"kappa/sampled {r['kappa'] / r['kappa_sampled']:.4f}"
-            )
+            ratios = f", beta/sampled {r['beta'] / r['beta_sampled']:.4f}"
+            if "kappa" in r:  # absent for a form without rho (bperp)
+                ratios += f", kappa/sampled {r['kappa'] / r['kappa_sampled']:.4f}"
         out.append(
             _row(
                 f"tube: {r['label']} (+{r['total_with'] - r['total_without']:.2f} s, "
