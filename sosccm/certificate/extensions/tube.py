@@ -179,9 +179,7 @@ class Tube(Extension):
 
     def module_source(self, cert: Any) -> list[str]:
         fit = cert.extensions[self.name].get("disturbance_fit")
-        lines = self._tube_source()
-        if not _has_kappa(cert):
-            lines = lines[: lines.index("def control_bound(w_max, d0=0.0):") - 2]
+        lines = self._tube_source() + (self._control_source() if _has_kappa(cert) else [])
         return lines + ([] if fit is None else _true_bw_source(fit, cert.nstates))
 
     def _tube_source(self) -> list[str]:
@@ -204,6 +202,11 @@ class Tube(Extension):
             '    """Certified per-state radii sqrt(W_DIAGONAL_BOUNDS[i]) max(d0, sqrt(W_BW_GAIN) w_max / LAMBDA)."""',
             "    d = max(float(d0), np.sqrt(W_BW_GAIN) * float(w_max) / LAMBDA)",
             f"    return {w} * np.sqrt(np.asarray(W_DIAGONAL_BOUNDS)) * d",
+        ]
+
+    def _control_source(self) -> list[str]:
+        w = f"(1.0 + {FLOAT_WIDENING!r})"
+        return [
             "",
             "",
             "def control_bound(w_max, d0=0.0):",
