@@ -196,6 +196,11 @@ def check_remainders(
                     exact_zero += 1
                 else:
                     entries.append(entry)
+    return _report(entries, exact_zero, start)
+
+
+def _report(entries: list[RemainderEntry], exact_zero: int, start: float) -> RemainderReport:
+    """The report of checked entries: the first failure, or the counts."""
     failed = [e for e in entries if not e.ok]
     message = (
         f"{failed[0].name}: {failed[0].message}"
@@ -258,19 +263,7 @@ def check_entry_bounds(
                     exact_zero += 1
                 else:
                     entries.append(entry)
-    failed = [e for e in entries if not e.ok]
-    message = (
-        f"{failed[0].name}: {failed[0].message}"
-        if failed
-        else f"{len(entries)} remainder bounds confirmed, {exact_zero} exactly zero"
-    )
-    return RemainderReport(
-        ok=not failed,
-        entries=tuple(entries),
-        exact_zero=exact_zero,
-        seconds=time.perf_counter() - start,
-        message=message,
-    )
+    return _report(entries, exact_zero, start)
 
 
 def _check_shapes(true_f, fits, box, d, D, n: int) -> None:
