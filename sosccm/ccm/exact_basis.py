@@ -26,6 +26,7 @@ from math import comb
 import numpy as np
 import scipy.sparse as sp
 
+from ..exact.poly import add_into, diff, mul
 from ..poly import PolyMatrix, Polynomial, jacobian, monomials_up_to
 from ..sos.newton import gram_basis, rows_in
 from .conditions import killing_residuals
@@ -303,7 +304,7 @@ class ExactRows:
             {tuple(e): Fraction(c) for e, c in zip(p.exponents, p.coefficients, strict=True) if c}
             for p in f
         ]
-        self.A = [[_diff(fi, k) for k in range(n)] for fi in self.f]
+        self.A = [[diff(fi, k) for k in range(n)] for fi in self.f]
         self._table: dict[tuple[int, ...], dict[int, Fraction]] | None = None
 
     def row(self, exponent: tuple[int, ...]) -> dict[int, Fraction]:
@@ -326,14 +327,14 @@ class ExactRows:
                 for r, c in entries:
                     # d_f E - 2 rate E at (r, c)
                     for l_ in range(n):
-                        _add(P[r][c], _mul(self.f[l_], _diff(mono, l_)))
-                    _add(P[r][c], mono, -2 * self.rate)
+                        add_into(P[r][c], mul(self.f[l_], diff(mono, l_)))
+                    add_into(P[r][c], mono, -2 * self.rate)
                     # -(A E)_{q, c} = -A_{q, r} x^m; -(E A')_{r, q} = -A_{q, c} x^m
                     for q in range(n):
                         if self.A[q][r]:
-                            _add(P[q][c], _mul(self.A[q][r], mono), -1)
+                            add_into(P[q][c], mul(self.A[q][r], mono), -1)
                         if self.A[q][c]:
-                            _add(P[r][q], _mul(self.A[q][c], mono), -1)
+                            add_into(P[r][q], mul(self.A[q][c], mono), -1)
                 for u in range(k):
                     for v in range(k):
                         acc: dict = {}
@@ -342,7 +343,7 @@ class ExactRows:
                                 continue
                             for c in range(n):
                                 if T[c][v] != 0 and P[r][c]:
-                                    _add(acc, P[r][c], T[r][u] * T[c][v])
+                                    add_into(acc, P[r][c], T[r][u] * T[c][v])
                         if not acc:
                             continue
                         ey = [0] * k
@@ -357,34 +358,6 @@ class ExactRows:
                             else:
                                 row.pop(col, None)
         return table
-
-
-def _diff(p: dict, k: int) -> dict:
-    out = {}
-    for e, c in p.items():
-        if e[k]:
-            d = list(e)
-            d[k] -= 1
-            out[tuple(d)] = c * e[k]
-    return out
-
-
-def _mul(p: dict, q: dict) -> dict:
-    out: dict = {}
-    for e, c in p.items():
-        for g, d in q.items():
-            key = tuple(a + b for a, b in zip(e, g, strict=True))
-            out[key] = out.get(key, 0) + c * d
-    return {e: c for e, c in out.items() if c}
-
-
-def _add(acc: dict, p: dict, factor: Fraction | int = 1) -> None:
-    for e, c in p.items():
-        v = acc.get(e, 0) + factor * c
-        if v:
-            acc[e] = v
-        else:
-            acc.pop(e, None)
 
 
 def _scaled(p: dict, center, halfwidth) -> dict:
