@@ -220,7 +220,9 @@ def test_closed_loop_meets_the_exponential_bound(proved):
     assert np.linalg.norm(X[-1] - Xr[-1]) > 3 * err[0] and not np.all(module.in_domain(X))
 
 
-def test_stage_two_infeasible_keeps_stage_one():
+@pytest.fixture(scope="module")
+def cubic():
+    """The proved stage-1 metric of the cubic system on [-1, 1]^2 (W degree 2, lambda 0.5)."""
     x1, x2 = sp.symbols("x1 x2")
     system = System(
         [x1, x2],
@@ -231,7 +233,12 @@ def test_stage_two_infeasible_keeps_stage_one():
         name="cubic",
     )
     result = synthesize(system, degree=2, lam=0.5)
-    assert result.verified
+    assert result.verified, result.message
+    return result
+
+
+def test_stage_two_infeasible_keeps_stage_one(cubic):
+    result = cubic
     # A linear law cannot cancel the cubic term at a rate this high.
     out = explicit_feedback(result.certificate, degree=1, lam=5.0)
     assert out.status == "infeasible" and not out.verified
@@ -242,18 +249,9 @@ def test_stage_two_infeasible_keeps_stage_one():
     assert best.verified and 0.9 < best.lam < 1.05, best.steps
 
 
-def test_equilibrium_constraint_is_exact():
-    x1, x2 = sp.symbols("x1 x2")
+def test_equilibrium_constraint_is_exact(cubic):
     # Equilibrium x_eq = (0.5, 0.5) of f + B k needs k(x_eq) = -f_2(x_eq) / 1 + ...
-    system = System(
-        [x1, x2],
-        ["u"],
-        [-x1 + x2, -(x1**3) - x2],
-        [[0], [1]],
-        domain=Box([x1, x2], [-1, -1], [1, 1]),
-        name="cubic",
-    )
-    result = synthesize(system, degree=2, lam=0.5)
+    result = cubic
     out = explicit_feedback(result.certificate, degree=3, lam=0.5, equilibrium=[0.5, 0.5])
     assert out.verified, out.message
     report = out.verification
@@ -265,17 +263,8 @@ def test_equilibrium_constraint_is_exact():
     assert value == Fraction(1, 8) + Fraction(1, 2)  # f_2(x_eq) + k(x_eq) = 0 exactly
 
 
-def test_equilibrium_outside_the_range_of_B_is_infeasible_exactly():
-    x1, x2 = sp.symbols("x1 x2")
-    system = System(
-        [x1, x2],
-        ["u"],
-        [-x1 + x2, -(x1**3) - x2],
-        [[0], [1]],
-        domain=Box([x1, x2], [-1, -1], [1, 1]),
-        name="cubic",
-    )
-    result = synthesize(system, degree=2, lam=0.5)
+def test_equilibrium_outside_the_range_of_B_is_infeasible_exactly(cubic):
+    result = cubic
     # f_1(x_eq) = -0.5 + 0.25 != 0 and B = e_2: no k gives f + B k = 0 there.
     out = explicit_feedback(result.certificate, degree=2, lam=0.5, equilibrium=[0.5, 0.25])
     assert out.status == "infeasible" and out.steps == [{"lambda": 0.5, "status": "infeasible"}]
