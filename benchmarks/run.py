@@ -9,7 +9,14 @@ Groups (``--only`` takes a comma-separated list of them):
     End-to-end synthesis of ``bench_ccm.py`` (build, solve, verify).
 ``scaling``
     The degree and dimension sweeps of ``scaling.py`` (the full run: the
-    chain n = 2 .. 12 once per Gram cone, and saves ``benchmarks/scaling.png``).
+    chain n = 2 .. 12 once per Gram cone).
+``scale``
+    The targets of the scale issue (15): the cubic chain at n = 8, 10, 12
+    with a full W and with a banded W and chordal conditions, the densely
+    coupled family at n = 4 .. 8 on its box, and RobustMP's PVTOL stand-in
+    (``pvtol_poly.yaml``) at its file's condition bound and at 135. The full
+    run saves ``benchmarks/scaling.png`` from this group's and ``scaling``'s
+    sweeps.
 ``verify``
     ``sosccm.verify.check`` on the synthetic certificates of
     ``bench_verify.py``.
@@ -76,6 +83,7 @@ GROUPS = (
     "sos",
     "ccm",
     "scaling",
+    "scale",
     "verify",
     "codegen",
     "remainder",
@@ -92,6 +100,7 @@ COLUMNS = (
     ("build s", 7, ">"),
     ("solve s", 7, ">"),
     ("verify s", 8, ">"),
+    ("peak MiB", 8, ">"),
     ("code 1x us", 10, ">"),
     ("code 10k ms", 11, ">"),
     ("step med us", 11, ">"),
@@ -169,15 +178,17 @@ def group_sos(degrees, repeats: int) -> list[dict]:
 
 
 def group_ccm(quick: bool, repeats: int | None) -> list[dict]:
-    """bench_ccm: synthesize with verification."""
+    """bench_ccm: synthesize with verification, each case in its own forked child."""
     import bench_ccm
+    from scaling import measure_isolated
 
     cases = [c for c in bench_ccm.CASES if c.quick] if quick else bench_ccm.CASES
     out = []
-    for r in bench_ccm.run_cases(cases, repeats):
+    for case in cases:
+        r = measure_isolated(lambda c=case: (c.system(), c.options), repeats or case.repeats)
         out.append(
             _row(
-                f"ccm: {r['label']}",
+                f"ccm: {case.label}",
                 n=r["states"],
                 deg=r["degree"],
                 gram=bench_ccm.gram_summary(r["gram_blocks"]),
@@ -185,6 +196,7 @@ def group_ccm(quick: bool, repeats: int | None) -> list[dict]:
                 build=r["build"],
                 solve=r["solve"],
                 verify=r["verify"],
+                peak=r.get("peak_mib"),
                 status=_with_gap(r["status"], r.get("optimum", {})),
             )
         )
@@ -229,10 +241,9 @@ def group_batch(quick: bool, repeats: int) -> list[dict]:
     return [_row(f"batch: {label}", solve=seconds, status=note) for label, seconds, note in rows]
 
 
-def group_scaling(quick: bool, repeats: int) -> list[dict]:
-    """scaling.py sweeps; the full run also writes benchmarks/scaling.png."""
+def group_scaling(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
+    """scaling.py's degree and dimension sweeps (their raw rows go to `sweeps`)."""
     import scaling
-    from bench_ccm import gram_summary
 
     degrees = (2, 4) if quick else (2, 4, 6)
     # The full run covers the issue's targets: the chain up to n = 12, once
@@ -240,26 +251,58 @@ def group_scaling(quick: bool, repeats: int) -> list[dict]:
     sizes = (2, 3) if quick else tuple(range(2, 13))
     cones = ("sos",) if quick else scaling.cones_available()
     rows = scaling.degree_sweep(degrees, repeats) + scaling.dimension_sweep(sizes, repeats, cones)
-    if not quick:
-        scaling.plot(rows, scaling.DEFAULT_PLOT)
+    sweeps += rows
     out = []
     for r in rows:
         system = "ccm3 box" if r["sweep"] == "degree" else f"chain{r['states']} global"
         cone = "" if r["cone"] == "sos" else f", cone {r['cone']}"
-        out.append(
-            _row(
-                f"scaling ({r['sweep']}): {system}, W deg {r['degree']}{cone}",
-                n=r["states"],
-                deg=r["degree"],
-                gram=gram_summary(r["gram_blocks"]),
-                rows=r["equality_rows"],
-                build=r["build"],
-                solve=r["solve"],
-                verify=r["verify"],
-                status=r["status"],
-            )
-        )
+        out.append(_sweep_row(f"scaling ({r['sweep']}): {system}, W deg {r['degree']}{cone}", r))
     return out
+
+
+def group_scale(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
+    """The scale issue's targets (the dense rows also go to `sweeps`, for the plot).
+
+    One run each for the dense family and PVTOL (minutes per run in the
+    full mode); the chain rows take `repeats` runs.
+    """
+    import scaling
+
+    variants = ("full W", "banded W + chordal")
+    chains = scaling.sparsity_sweep(
+        (6,) if quick else (8, 10, 12), repeats, box_sizes=(), variants=variants
+    )
+    dense = scaling.dense_sweep((3,) if quick else (4, 5, 6, 7, 8), 1)
+    sweeps += dense
+    out = [_sweep_row(f"scale: chain{r['states']} global, {r['variant']}", r) for r in chains] + [
+        _sweep_row(f"scale: dense{r['states']} box [-1,1]^n, W deg 2", r) for r in dense
+    ]
+    if quick:
+        return out  # the PVTOL stand-in takes about a minute per run
+    for bound in (None, 135.0):
+        extra = {} if bound is None else {"max_condition": bound}
+        r = scaling.measure_isolated(scaling.pvtol, 1, multiplier_degree=2, **extra)
+        label = "file's max_condition 132.8" if bound is None else f"max_condition {bound:g}"
+        out.append(_sweep_row(f"scale: PVTOL stand-in, lambda 0.83, {label}", r))
+    return out
+
+
+def _sweep_row(problem: str, r: dict) -> dict:
+    """A table row from a row of :mod:`scaling` (run in a forked child)."""
+    from bench_ccm import gram_summary
+
+    return _row(
+        problem,
+        n=r["states"],
+        deg=r.get("degree"),
+        gram=gram_summary(r.get("gram_blocks") or []),
+        rows=r.get("equality_rows"),
+        build=r.get("build"),
+        solve=r.get("solve"),
+        verify=r.get("verify"),
+        peak=r.get("peak_mib"),
+        status=r["status"],
+    )
 
 
 def group_verify(quick: bool, repeats: int) -> list[dict]:
@@ -393,6 +436,7 @@ def run_groups(groups, quick: bool, repeats: int | None) -> list[dict]:
     """Rows of every group in `groups`, in the order of :data:`GROUPS`."""
     synth_repeats = repeats or (1 if quick else 3)
     rows: list[dict] = []
+    sweeps: list[dict] = []  # raw rows of scaling.py's sweeps, for the plot
     for group in GROUPS:
         if group not in groups:
             continue
@@ -404,7 +448,9 @@ def run_groups(groups, quick: bool, repeats: int | None) -> list[dict]:
         elif group == "ccm":
             rows += group_ccm(quick, repeats or (1 if quick else None))
         elif group == "scaling":
-            rows += group_scaling(quick, synth_repeats)
+            rows += group_scaling(quick, synth_repeats, sweeps)
+        elif group == "scale":
+            rows += group_scale(quick, synth_repeats, sweeps)
         elif group == "verify":
             rows += group_verify(quick, repeats or (1 if quick else 5))
         elif group == "codegen":
@@ -418,6 +464,10 @@ def run_groups(groups, quick: bool, repeats: int | None) -> list[dict]:
         elif group == "tube":
             rows += group_tube(quick)
         print(f"# {group}: {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
+    if sweeps and not quick:
+        import scaling
+
+        scaling.plot(sweeps, scaling.DEFAULT_PLOT)
     return rows
 
 
@@ -432,6 +482,7 @@ def format_table(rows: list[dict]) -> str:
         "build",
         "solve",
         "verify",
+        "peak",
         "code1",
         "coden",
         "med",
@@ -442,6 +493,7 @@ def format_table(rows: list[dict]) -> str:
         "build": _s,
         "solve": _s,
         "verify": _s,
+        "peak": lambda v: "" if v is None else f"{v:.0f}",
         "code1": lambda v: "" if v is None else f"{v:.1f}",
         "coden": lambda v: "" if v is None else f"{v:.2f}",
         "med": lambda v: "" if v is None else f"{v:.0f}",

@@ -215,13 +215,17 @@ def box_chain(n: int) -> System:
     return System(x, [sp.Symbol("u")], f, B, domain=box, name=f"boxchain{n}")
 
 
-def sparsity_sweep(sizes=(6, 8, 10, 12), repeats: int = 1, box_sizes=(4, 5)) -> list[dict]:
-    """The cubic chain (global, and on a box) with a full W, a banded W, and a
-    banded W with chordal conditions."""
+def sparsity_sweep(
+    sizes=(6, 8, 10, 12), repeats: int = 1, box_sizes=(4, 5), variants=tuple(SPARSITY_VARIANTS)
+) -> list[dict]:
+    """The cubic chain (global, and on a box) with each of `variants` (keys of
+    :data:`SPARSITY_VARIANTS`: a full W, a banded W, a banded W with chordal
+    conditions)."""
     rows = []
     for family, make, ns in (("chain", chain, sizes), ("boxchain", box_chain, box_sizes)):
         for n in ns:
-            for label, extra in SPARSITY_VARIANTS.items():
+            for label in variants:
+                extra = SPARSITY_VARIANTS[label]
                 row = measure_isolated(
                     lambda n=n, make=make: (make(n), {}), repeats, degree=2, **extra
                 )
