@@ -158,10 +158,11 @@ def _s(value) -> str:
 def group_sos(degrees, repeats: int) -> list[dict]:
     """bench_sos: build (construct + compile) and Clarabel solve."""
     import bench_sos
+    from scaling import in_child
 
     rows = []
     for d in degrees:
-        r = bench_sos.measure(d, repeats)
+        r, peak = in_child(lambda d=d: bench_sos.measure(d, repeats))
         rows.append(
             _row(
                 f"sos: ccm3 contraction, W deg {d} (no verify)",
@@ -171,6 +172,7 @@ def group_sos(degrees, repeats: int) -> list[dict]:
                 rows=r["rows"],
                 build=r["build"],
                 solve=r["solve"],
+                peak=peak,
                 status=r["status"],
             )
         )

@@ -51,7 +51,9 @@ import argparse
 import multiprocessing
 import resource
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import sympy as sp
 
@@ -71,6 +73,7 @@ __all__ = [
     "dense",
     "dense_sweep",
     "dimension_sweep",
+    "in_child",
     "main",
     "measure_isolated",
     "plot",
@@ -136,11 +139,25 @@ def cones_available() -> tuple[str, ...]:
     return CONES if "cone" in CCMOptions.__dataclass_fields__ else ("sos",)
 
 
-def _child(queue, make, repeats: int, options: dict) -> None:
-    system, extra = make()
-    row = measure(system, repeats, **{**extra, **options})
-    row["peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    queue.put(row)
+def _child(queue, fn) -> None:
+    value = fn()
+    queue.put((value, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0))
+
+
+def in_child(fn: Callable[[], Any]) -> tuple[Any, float] | None:
+    """``fn()`` in a forked child process: ``(value, peak MiB)``, or None if the child died.
+
+    The parent must not have run Clarabel before: its linear algebra keeps
+    a thread pool that a forked child inherits without the threads, and the
+    child's first solve then waits forever. (:mod:`run` therefore runs every
+    solve in a child.)
+    """
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_child, args=(queue, fn))
+    proc.start()
+    proc.join()
+    return None if queue.empty() else queue.get()
 
 
 def measure_isolated(make, repeats: int, **options) -> dict:
@@ -149,14 +166,16 @@ def measure_isolated(make, repeats: int, **options) -> dict:
     ``make()`` returns ``(system, options)``; the keyword options given here
     take precedence. A child killed by the kernel gives status ``killed``.
     """
-    ctx = multiprocessing.get_context("fork")
-    queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(queue, make, repeats, options))
-    proc.start()
-    proc.join()
-    if not queue.empty():
-        return queue.get()
-    return {"states": None, "status": f"killed (exit {proc.exitcode})", "repeats": repeats}
+
+    def run() -> dict:
+        system, extra = make()
+        return measure(system, repeats, **{**extra, **options})
+
+    out = in_child(run)
+    if out is None:
+        return {"states": None, "status": "killed", "repeats": repeats}
+    row, peak = out
+    return {**row, "peak_mib": peak}
 
 
 def degree_sweep(degrees=(2, 4, 6), repeats: int = 3) -> list[dict]:
