@@ -2,7 +2,7 @@
 # CCM_QUAD_Opt.m; Singh, Majumdar, Slotine, Pavone, ICRA 2017 / IJRR 2019)
 # with the TRUE sin and cos, PROVED on a reduced attitude box: `sosccm synth`
 # finds and the independent verifier proves a CCM for the true model at
-# lambda 1.0 with condition number <= 150 for roll and pitch in
+# lambda 1.29 with condition number <= 150 (RobustMP's numbers) for roll and pitch in
 # [-pi/12, pi/12] and RobustMP's thrust range [g/2, 2 g] (about a minute on
 # 2 cores, 0.4 GB). NOT proved on RobustMP's box |roll|, |pitch| <= pi/3:
 # there the fits need degree 8 (the Jacobian remainder of degree 6 is 0.2,
@@ -59,13 +59,13 @@ domain:
 metric:
   degree: 0
   form: bperp
-  lambda: 1.0
+  lambda: 1.29
   eps: 0.1
   max_condition: 150
   objective: feasibility
   # Young's inequality for the Jacobian remainder: the fit's condition is
   # proved at lambda + 0.05 with margin D_norm^2 alpha2 / 0.1 = 0.45 instead
   # of 2 D_norm alpha2 = 5.2 (docs/certificate.md, extension remainder); the
-  # claim is lambda = 1.0 for the true model.
+  # claim is lambda = 1.29 for the true model.
   extensions: {remainder: {rate_shift: 0.05}}
 solver: {name: clarabel}

@@ -1,0 +1,75 @@
+"""``examples/systems/quadrotor.yaml``: RobustMP's quadrotor proved for the TRUE sin and cos.
+
+``sosccm synth`` on the shipped file must give a verified certificate whose
+claim is lambda 1.29 with condition number <= 150 for the true dynamics on
+|roll|, |pitch| <= pi/12 and thrust in [g/2, 2 g] (remainder bounds
+re-derived by the verifier, rate shift 0.05), a module whose ``f`` is the
+true model, and a closed loop on the true plant whose Riemannian energy
+stays under ``E(0) exp(-2 lambda t)`` (up to the zero-order hold). About a
+minute on two cores, so ``slow``.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sosccm.certificate import load_certificate
+from sosccm.cli import main
+from sosccm.codegen import load_metric_module
+from sosccm.runtime import CCMController, Reference, simulate_tracking
+
+EXAMPLE = Path(__file__).parents[2] / "examples" / "systems" / "quadrotor.yaml"
+G = 9.8066
+
+
+def true_drift(x: np.ndarray) -> np.ndarray:
+    """RobustMP's quadrotor: p' = v, v' = g e3 - t b(r, p), t' = r' = p' = 0."""
+    t, r, p = x[6], x[7], x[8]
+    b = np.array([np.sin(p), -np.cos(p) * np.sin(r), np.cos(p) * np.cos(r)])
+    return np.concatenate([x[3:6], np.array([0.0, 0.0, G]) - t * b, np.zeros(3)])
+
+
+@pytest.mark.slow
+def test_quadrotor_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert main(["synth", str(EXAMPLE), "-o", str(out), "--quiet"]) == 0
+    path = out / "quadrotor.cert.json"
+    assert main(["verify", str(path)]) == 0
+    cert = load_certificate(path)
+    assert cert.form == "bperp" and float(cert.lam) == 1.29
+    assert cert.alpha2 / cert.alpha1 <= 150
+    fields = cert.extensions["remainder"]
+    # d: the vy row (t cos p sin r, a joint fit of total degree 4) dominates;
+    # D_norm over the six B-perp rows; margin eps + D_norm^2 alpha2 / (2 s).
+    assert fields["fit_degree"] == 4 and fields["rate_shift"] == Fraction(1, 20)
+    assert 4e-4 < max(fields["d"]) < 5e-4
+    assert 0.016 < fields["D_norm"] < 0.019
+    margin = next(c.margin for c in cert.constraints if c.condition == "contraction")
+    assert 0.5 < margin < 0.6  # eps 0.1 + 0.45 (W is constant: no d_k g_k term)
+    module = load_metric_module(out / "quadrotor_metric.py")
+    assert module.VERIFIED is True and module.CONTROLLER_MODES == ("min_norm",)
+    x = np.array([0.3, -0.2, 0.1, 1.0, -0.5, 0.2, 1.3 * G, 0.2, -0.25])
+    assert np.allclose(module.f(x), true_drift(x), rtol=0, atol=1e-13)
+    # Hover displaced by 0.5 m in x and z to hover at the origin, on the true
+    # plant, min-norm law with a 2 ms hold (the law meets the rate exactly at
+    # each sample only).
+    dt = 0.002
+    tp = np.arange(0.0, 4.0 + dt / 2, dt)
+    hover = np.zeros(9)
+    hover[6] = G
+    ref = Reference(tp, np.tile(hover, (tp.size, 1)), np.zeros((tp.size, 3)))
+    x0 = hover.copy()
+    x0[0], x0[2] = 0.5, -0.5
+    run = simulate_tracking(
+        module, CCMController(module, mode="min_norm"), ref, x0, tp, substeps=2
+    )  # fmt: skip
+    E = run.energies
+    ratio = E / (E[0] * np.exp(-2 * module.LAMBDA * tp))
+    assert np.all(module.in_domain(run.states))
+    assert ratio.max() < 1.02  # continuous time gives <= 1; the 2 ms hold adds a little
+    assert E[-1] < 1e-3 * E[0]
