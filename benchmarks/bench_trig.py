@@ -3,7 +3,10 @@
 For each system file with sin/cos dynamics (``examples/systems/
 pendulum_true.yaml``, ``examples/systems/pvtol.yaml`` (proved: lambda 0.7,
 condition <= 200), ``benchmarks/pvtol_true.yaml`` (RobustMP's 0.83 /
-132.8, not proved); optional overrides
+132.8, not proved), ``examples/systems/quadrotor.yaml`` (proved: lambda
+1.29, condition <= 150 on |roll|, |pitch| <= pi/12), ``benchmarks/
+quadrotor_true.yaml`` (RobustMP's box |roll|, |pitch| <= pi/3, not proved);
+optional overrides
 ``key=value`` of the metric options), in a
 forked child process so that its peak resident memory is its own:
 
@@ -17,7 +20,7 @@ forked child process so that its peak resident memory is its own:
   margin ``sum_k d_k g_k + 2 D_norm alpha2`` the form's condition carried.
 
 Medians over repeats. Run ``python benchmarks/bench_trig.py [--repeats N]
-[--only pendulum_true,pvtol,pvtol_true] [--set pvtol_true:lam=0.4 ...]``; the
+[--only pendulum_true,pvtol,pvtol_true,quadrotor,quadrotor_true] [--set pvtol_true:lam=0.4 ...]``; the
 remainder's rate shift is ``--set pvtol_true:rate_shift=0.01``.
 """
 
@@ -39,9 +42,20 @@ FILES = {
     "pendulum_true": ROOT / "examples" / "systems" / "pendulum_true.yaml",
     "pvtol": ROOT / "examples" / "systems" / "pvtol.yaml",
     "pvtol_true": ROOT / "benchmarks" / "pvtol_true.yaml",
+    "quadrotor": ROOT / "examples" / "systems" / "quadrotor.yaml",
+    "quadrotor_true": ROOT / "benchmarks" / "quadrotor_true.yaml",
 }
-CASES: dict[str, dict] = {"pendulum_true": {}, "pvtol": {}, "pvtol_true": {}}
-ROBUSTMP = {"pvtol": (0.83, 132.8), "pvtol_true": (0.83, 132.8)}
+# quadrotor_true is not in the default run: its program at the shipped
+# settings is refused a priori in seconds, and the larger ones that are not
+# refused take more than 20 minutes (benchmarks/README.md, "Quadrotor").
+CASES: dict[str, dict] = {"pendulum_true": {}, "pvtol": {}, "pvtol_true": {}, "quadrotor": {}}
+OPTIONAL: dict[str, dict] = {"quadrotor_true": {}}
+ROBUSTMP = {
+    "pvtol": (0.83, 132.8),
+    "pvtol_true": (0.83, 132.8),
+    "quadrotor": (1.29, 150),
+    "quadrotor_true": (1.29, 150),
+}
 
 
 def run_case(name: str, overrides: dict) -> dict:
@@ -115,7 +129,7 @@ def main() -> None:
     parser.add_argument("--only", default=",".join(CASES))
     parser.add_argument("--set", action="append", default=[], help="case:key=value")
     args = parser.parse_args()
-    overrides = {name: dict(CASES[name]) for name in CASES}
+    overrides = {name: dict(settings) for name, settings in {**CASES, **OPTIONAL}.items()}
     for item in args.set:
         case, assignment = item.split(":", 1)
         key, value = assignment.split("=", 1)
@@ -123,7 +137,7 @@ def main() -> None:
             overrides[case]["extensions"] = {"remainder": {"rate_shift": float(Fraction(value))}}
         elif key in ("objective",):
             overrides[case][key] = value
-        elif key == "multiplier_degree":
+        elif key in ("multiplier_degree", "degree"):
             overrides[case][key] = int(value)
         else:
             overrides[case][key] = float(Fraction(value))

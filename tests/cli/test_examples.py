@@ -10,12 +10,14 @@ from cli_helpers import EXAMPLES, run_cli
 # Seconds on a laptop; the heavy ones (30 s and more) run only with -m slow.
 # van_der_pol_cycle is also proved by tests/ccm/test_van_der_pol_cycle.py (slow),
 # pvtol by tests/nonpoly/test_pvtol_example.py (slow, about two minutes),
-# pvtol_tube (150 s) by tests/integration/test_tube_pvtol.py (slow).
+# pvtol_tube (150 s) by tests/integration/test_tube_pvtol.py (slow),
+# quadrotor (about a minute) by tests/nonpoly/test_quadrotor_example.py (slow).
 # pendulum_true and ccm3_explicit run through synth in CI elsewhere
 # (tests/nonpoly/test_remainder_extension.py, tests/ccm/test_explicit_feedback.py),
 # so here they join the slow set to keep the CI-sized suite under 15 minutes.
 HEAVY: set[str] = {
     "tube_mpc", "van_der_pol_cycle", "pvtol", "pvtol_tube", "pendulum_true", "ccm3_explicit",
+    "quadrotor",
 }  # fmt: skip
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
 
