@@ -50,7 +50,7 @@ def test_quadrotor_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch
     assert 4e-4 < max(fields["d"]) < 5e-4
     assert 0.016 < fields["D_norm"] < 0.019
     margin = next(c.margin for c in cert.constraints if c.condition == "contraction")
-    assert 0.5 < margin < 0.6  # eps 0.1 + 0.45 (W is constant: no d_k g_k term)
+    assert 0.5 < margin < 0.6  # eps 0.1 + 0.45 + sum d_k g_k (0.005: W is constant)
     module = load_metric_module(out / "quadrotor_metric.py")
     assert module.VERIFIED is True and module.CONTROLLER_MODES == ("min_norm",)
     x = np.array([0.3, -0.2, 0.1, 1.0, -0.5, 0.2, 1.3 * G, 0.2, -0.25])
