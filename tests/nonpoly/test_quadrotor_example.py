@@ -6,7 +6,9 @@ claim is lambda 1.29 with condition number <= 150 for the true dynamics on
 re-derived by the verifier, rate shift 0.05), a module whose ``f`` is the
 true model, and a closed loop on the true plant whose Riemannian energy
 stays under ``E(0) exp(-2 lambda t)`` (up to the zero-order hold). About a
-minute on two cores, so ``slow``.
+minute on two cores, so ``slow``. The CI-sized test checks the remainder
+bounds that make the attitude box pi/12 rather than RobustMP's pi/3 (a few
+seconds; no solve).
 """
 
 from __future__ import annotations
@@ -73,3 +75,30 @@ def test_quadrotor_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch
     assert np.all(module.in_domain(run.states))
     assert ratio.max() < 1.02  # continuous time gives <= 1; the 2 ms hold adds a little
     assert E[-1] < 1e-3 * E[0]
+
+
+def _bperp_d_norm(model) -> float:
+    """Frobenius norm of the Jacobian remainder bounds over the six B-perp rows."""
+    D = np.array([[float(v) for v in row] for row in model.D])
+    return float(np.linalg.norm(D[:6], "fro"))
+
+
+def test_quadrotor_fits_explain_the_reduced_attitude_box(tmp_path):
+    # The shipped box: fit degree 4 leaves d <= 4.4e-4 (the vy row) and
+    # D_norm 0.0173, a rate-shift margin of D_norm^2 150 / 0.1 = 0.45.
+    from sosccm.systemfile import load_system_file
+
+    model = load_system_file(EXAMPLE).to_system().model
+    assert model.degree == 4
+    assert all(float(v) == 0 for v in model.d[:3] + model.d[6:])  # polynomial rows
+    assert 4e-4 < max(float(v) for v in model.d) < 5e-4
+    assert 0.016 < _bperp_d_norm(model) < 0.019
+    # RobustMP's box |r|, |p| <= pi/3 at the same degree: the joint fit of
+    # t cos p sin r is off by 0.37 and D_norm is 3.67, a margin of about
+    # 337 alpha2 at s = 0.02 (degree 8 is needed there: D_norm 0.0050).
+    text = EXAMPLE.read_text().replace("[-pi/12, pi/12]", "[-pi/3, pi/3]")
+    wide = tmp_path / "quadrotor_wide.yaml"
+    wide.write_text(text)
+    model = load_system_file(wide).to_system().model
+    assert 0.35 < max(float(v) for v in model.d) < 0.4
+    assert 3.5 < _bperp_d_norm(model) < 3.9
