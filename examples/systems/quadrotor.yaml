@@ -1,15 +1,17 @@
 # The 9-state quadrotor of RobustMP (StanfordASL/RobustMP, Quadrotor/Metric/
 # CCM_QUAD_Opt.m; Singh, Majumdar, Slotine, Pavone, ICRA 2017 / IJRR 2019)
-# with the TRUE sin and cos, PROVED on a reduced attitude box: `sosccm synth`
-# finds and the independent verifier proves a CCM for the true model at
-# lambda 1.29 with condition number <= 150 (RobustMP's numbers) for roll and pitch in
-# [-pi/12, pi/12] and RobustMP's thrust range [g/2, 2 g] (about a minute on
-# 2 cores, 0.4 GB). NOT proved on RobustMP's box |roll|, |pitch| <= pi/3:
-# there the fits need degree 8 (the Jacobian remainder of degree 6 is 0.2,
-# charged against the condition number), the condition has degree 10 with a
-# metric of degree 2 and its part linear in the thrust needs multipliers of
-# degree 8 in (r, p), a program that did not solve in 20 minutes
-# (benchmarks/README.md, "Quadrotor (9 states)"; benchmarks/quadrotor_true.yaml).
+# with the TRUE sin and cos, PROVED on a reduced attitude box: `sosccm
+# synth` finds and the independent verifier proves a CCM for the true model
+# at RobustMP's lambda 1.29 with condition number <= 150 for roll and pitch
+# in [-pi/12, pi/12] and RobustMP's thrust range [g/2, 2 g] (24 s on 2
+# cores at a load average of 3.7, 0.37 GB). NOT proved on RobustMP's box
+# |roll|, |pitch| <= pi/3: there the fits need degree 8 (D_norm 0.195 at
+# degree 6, charged as D_norm^2 alpha2 / (2 s)); with a metric of degree 2
+# the condition then has degree 10, its top-degree part is linear in the
+# thrust and needs multipliers of degree 8 in (r, p), a program that did
+# not solve in 20 minutes; a constant W is infeasible there, and at pi/9
+# already at 1.29 / 150 (benchmarks/README.md, "Quadrotor (9 states)";
+# benchmarks/quadrotor_true.yaml).
 # RobustMP reports lambda 1.29 with condition number <= 150 for a W(t, r, p)
 # of degree 4 and polynomial stand-ins of sin and cos, never proved.
 # States: position p, velocity v, mass-normalised thrust t, roll r, pitch p;
