@@ -156,16 +156,21 @@ def _s(value) -> str:
 
 
 def group_sos(degrees, repeats: int) -> list[dict]:
-    """bench_sos: build (construct + compile) and Clarabel solve."""
+    """bench_sos: build (construct + compile) and Clarabel solve, each in a forked child."""
     import bench_sos
     from scaling import in_child
 
     rows = []
     for d in degrees:
-        r, peak = in_child(lambda d=d: bench_sos.measure(d, repeats))
+        problem = f"sos: ccm3 contraction, W deg {d} (no verify)"
+        out = in_child(lambda d=d: bench_sos.measure(d, repeats))
+        if out is None:
+            rows.append(_row(problem, n=3, deg=d, status="killed"))
+            continue
+        r, peak = out
         rows.append(
             _row(
-                f"sos: ccm3 contraction, W deg {d} (no verify)",
+                problem,
                 n=3,
                 deg=d,
                 gram=", ".join(map(str, r["gram"])),
@@ -188,20 +193,8 @@ def group_ccm(quick: bool, repeats: int | None) -> list[dict]:
     out = []
     for case in cases:
         r = measure_isolated(lambda c=case: (c.system(), c.options), repeats or case.repeats)
-        out.append(
-            _row(
-                f"ccm: {case.label}",
-                n=r["states"],
-                deg=r["degree"],
-                gram=bench_ccm.gram_summary(r["gram_blocks"]),
-                rows=r["equality_rows"],
-                build=r["build"],
-                solve=r["solve"],
-                verify=r["verify"],
-                peak=r.get("peak_mib"),
-                status=_with_gap(r["status"], r.get("optimum", {})),
-            )
-        )
+        status = _with_gap(r["status"], r.get("optimum", {}))
+        out.append(_sweep_row(f"ccm: {case.label}", r, status))
     return out
 
 
@@ -289,8 +282,8 @@ def group_scale(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
     return out
 
 
-def _sweep_row(problem: str, r: dict) -> dict:
-    """A table row from a row of :mod:`scaling` (run in a forked child)."""
+def _sweep_row(problem: str, r: dict, status: str | None = None) -> dict:
+    """A table row from a row of :func:`scaling.measure_isolated` (`status`: its own)."""
     from bench_ccm import gram_summary
 
     return _row(
@@ -303,7 +296,7 @@ def _sweep_row(problem: str, r: dict) -> dict:
         solve=r.get("solve"),
         verify=r.get("verify"),
         peak=r.get("peak_mib"),
-        status=r["status"],
+        status=r["status"] if status is None else status,
     )
 
 
