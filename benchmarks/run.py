@@ -270,7 +270,12 @@ def group_scale(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
     dense = scaling.dense_sweep((3,) if quick else (4, 5, 6, 7, 8), 1)
     sweeps += dense
     out = [_sweep_row(f"scale: chain{r['states']} global, {r['variant']}", r) for r in chains] + [
-        _sweep_row(f"scale: dense{r['states']} box [-1,1]^n, W deg 2", r) for r in dense
+        _sweep_row(
+            f"scale: dense{r['states']} box [-1,1]^n, W deg 2",
+            r,
+            _with_gap(r["status"], r.get("optimum", {})),
+        )
+        for r in dense
     ]
     if quick:
         return out  # the PVTOL stand-in takes about a minute per run

@@ -262,11 +262,16 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
         ccm.back_off(optimum, slack)
         # The verifier is the judge: a candidate the solver calls inaccurate
         # is still checked (and kept only if proved). A candidate PSD only to
-        # the solver's default tolerance is solved again, tighter.
+        # the solver's default tolerance is solved again, tighter; not one
+        # whose solve already stopped short of those tolerances: tighter ones
+        # change only when an interior-point path stops, so it would stop at
+        # the same iterate (measured on the dense family at n = 8: six such
+        # re-solves of about 100 s, each with the same margin and iteration
+        # count as the solve before it).
         for tight in (False, True):
             sol = _timed_solve(ccm, times, tight)
             result = _outcome(ccm, sol, times, candidate=True)
-            if result.verified or not _margin_short(result):
+            if result.verified or not _margin_short(result) or sol.status != Status.OPTIMAL:
                 break
         tried.append({"slack": slack, "status": str(result.status), "why": _why(result, sol)})
         if result.verified or (not opts.verify and result.status == Outcome.UNVERIFIED):
