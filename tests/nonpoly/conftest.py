@@ -2,6 +2,7 @@
 
 from fractions import Fraction
 
+import numpy as np
 import pytest
 import sympy
 
@@ -72,3 +73,44 @@ def pendulum_model(pendulum):
 
     f, symbols, box = pendulum
     return polynomial_model(f, symbols, box, degree=5)
+
+
+@pytest.fixture
+def proved_example(tmp_path, monkeypatch):
+    """``proved_example(path, name)``: ``sosccm synth`` then ``sosccm verify`` on a shipped
+    example (both must exit 0); returns its certificate and generated module."""
+    from sosccm.certificate import load_certificate
+    from sosccm.cli import main
+    from sosccm.codegen import load_metric_module
+
+    def run(example, name: str):
+        monkeypatch.chdir(tmp_path)
+        out = tmp_path / "out"
+        assert main(["synth", str(example), "-o", str(out), "--quiet"]) == 0
+        path = out / f"{name}.cert.json"
+        assert main(["verify", str(path)]) == 0
+        return load_certificate(path), load_metric_module(out / f"{name}_metric.py")
+
+    return run
+
+
+def track_under_envelope(module, reference, x0, tp):
+    """Closed loop of the min-norm law on ``module.f`` (the true plant), 2 substeps per
+    sample: it stays in the domain, its Riemannian energy under ``E(0) exp(-2 lambda t)``
+    (continuous time gives <= 1; the hold adds a little) and falls below 1e-3 E(0)."""
+    from sosccm.runtime import CCMController, simulate_tracking
+
+    controller = CCMController(module, mode="min_norm")
+    run = simulate_tracking(module, controller, reference, x0, tp, substeps=2)
+    E = run.energies
+    ratio = E / (E[0] * np.exp(-2 * module.LAMBDA * tp))
+    assert np.all(module.in_domain(run.states))
+    assert ratio.max() < 1.02
+    assert E[-1] < 1e-3 * E[0]
+    return run
+
+
+@pytest.fixture(scope="session")
+def tracks_under_envelope():
+    """:func:`track_under_envelope` for the example tests."""
+    return track_under_envelope

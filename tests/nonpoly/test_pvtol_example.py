@@ -16,23 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sosccm.certificate import load_certificate
-from sosccm.cli import main
-from sosccm.codegen import load_metric_module
-from sosccm.runtime import CCMController, Reference, simulate_tracking
+from sosccm.runtime import Reference
 
 EXAMPLE = Path(__file__).parents[2] / "examples" / "systems" / "pvtol.yaml"
 M, G = 0.486, 9.81
 
 
 @pytest.mark.slow
-def test_pvtol_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    out = tmp_path / "out"
-    assert main(["synth", str(EXAMPLE), "-o", str(out), "--quiet"]) == 0
-    path = out / "pvtol.cert.json"
-    assert main(["verify", str(path)]) == 0
-    cert = load_certificate(path)
+def test_pvtol_true_model_is_proved_and_tracks_a_hover(proved_example, tracks_under_envelope):
+    cert, module = proved_example(EXAMPLE, "pvtol")
     assert cert.form == "bperp" and float(cert.lam) == 0.7
     assert cert.alpha2 / cert.alpha1 <= 200
     fields = cert.extensions["remainder"]
@@ -43,7 +35,6 @@ def test_pvtol_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch):
     assert 2.1e-3 < fields["D_norm"] < 2.3e-3
     margin = next(c.margin for c in cert.constraints if c.condition == "contraction")
     assert 0.09 < margin < 0.11  # eps 0.05 + 0.048 + d_vx g_vx
-    module = load_metric_module(out / "pvtol_metric.py")
     assert module.VERIFIED is True and module.CONTROLLER_MODES == ("min_norm",)
     x = np.array([0.0, 0.0, 0.9, 1.5, -0.5, 0.3])
     true_f = [
@@ -61,12 +52,4 @@ def test_pvtol_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch):
     dt = 0.002
     tp = np.arange(0.0, 6.0 + dt / 2, dt)
     hover = Reference(tp, np.zeros((tp.size, 6)), np.full((tp.size, 2), M * G / 2))
-    run = simulate_tracking(
-        module, CCMController(module, mode="min_norm"), hover,
-        np.array([-1.5, 0.8, 0.0, 0.0, 0.0, 0.0]), tp, substeps=2,
-    )  # fmt: skip
-    E = run.energies
-    ratio = E / (E[0] * np.exp(-2 * module.LAMBDA * tp))
-    assert np.all(module.in_domain(run.states))
-    assert ratio.max() < 1.02  # continuous time gives <= 1; the 2 ms hold adds a little
-    assert E[-1] < 1e-3 * E[0]
+    tracks_under_envelope(module, hover, np.array([-1.5, 0.8, 0.0, 0.0, 0.0, 0.0]), tp)

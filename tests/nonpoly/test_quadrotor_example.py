@@ -19,10 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sosccm.certificate import load_certificate
-from sosccm.cli import main
-from sosccm.codegen import load_metric_module
-from sosccm.runtime import CCMController, Reference, simulate_tracking
+from sosccm.runtime import Reference
 
 EXAMPLE = Path(__file__).parents[2] / "examples" / "systems" / "quadrotor.yaml"
 G = 9.8066
@@ -36,13 +33,8 @@ def true_drift(x: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-def test_quadrotor_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    out = tmp_path / "out"
-    assert main(["synth", str(EXAMPLE), "-o", str(out), "--quiet"]) == 0
-    path = out / "quadrotor.cert.json"
-    assert main(["verify", str(path)]) == 0
-    cert = load_certificate(path)
+def test_quadrotor_true_model_is_proved_and_tracks_a_hover(proved_example, tracks_under_envelope):
+    cert, module = proved_example(EXAMPLE, "quadrotor")
     assert cert.form == "bperp" and float(cert.lam) == 1.29
     assert cert.alpha2 / cert.alpha1 <= 150
     fields = cert.extensions["remainder"]
@@ -53,7 +45,6 @@ def test_quadrotor_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch
     assert 0.016 < fields["D_norm"] < 0.019
     margin = next(c.margin for c in cert.constraints if c.condition == "contraction")
     assert 0.5 < margin < 0.6  # eps 0.1 + 0.45 + sum d_k g_k (0.005: W is constant)
-    module = load_metric_module(out / "quadrotor_metric.py")
     assert module.VERIFIED is True and module.CONTROLLER_MODES == ("min_norm",)
     x = np.array([0.3, -0.2, 0.1, 1.0, -0.5, 0.2, 1.3 * G, 0.2, -0.25])
     assert np.allclose(module.f(x), true_drift(x), rtol=0, atol=1e-13)
@@ -67,14 +58,7 @@ def test_quadrotor_true_model_is_proved_and_tracks_a_hover(tmp_path, monkeypatch
     ref = Reference(tp, np.tile(hover, (tp.size, 1)), np.zeros((tp.size, 3)))
     x0 = hover.copy()
     x0[0], x0[2] = 0.5, -0.5
-    run = simulate_tracking(
-        module, CCMController(module, mode="min_norm"), ref, x0, tp, substeps=2
-    )  # fmt: skip
-    E = run.energies
-    ratio = E / (E[0] * np.exp(-2 * module.LAMBDA * tp))
-    assert np.all(module.in_domain(run.states))
-    assert ratio.max() < 1.02  # continuous time gives <= 1; the 2 ms hold adds a little
-    assert E[-1] < 1e-3 * E[0]
+    tracks_under_envelope(module, ref, x0, tp)
 
 
 def _bperp_d_norm(model) -> float:
