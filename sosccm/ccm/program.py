@@ -342,7 +342,11 @@ class CCMProgram:
         A larger rho only helps the LMI, so without a cost the multiplier of
         the controller is a free direction and interior-point iterates drift
         to gains of 1e5 to 1e7 that no sampled controller survives. The
-        weight is tiny so that it never trades away the Gram margin.
+        weight is tiny, and still it trades away a small margin: on ccm3 on
+        its box with ``max_condition: 100`` the margin solves of slacks up to
+        3e-3 end at a margin of about 0 (without the cost the 1e-5 one has
+        a margin of 1e-5, at a mean rho of 5e5 against 6e3): near an optimum
+        the gains a margin needs rise steeply (see :meth:`least_gains`).
         """
         if self.rho is None:
             return None
@@ -398,6 +402,18 @@ class CCMProgram:
         self.backed_off = True
         self._back_off = self.program.add_sos(bound, name="objective_back_off")
         self.program.maximize_gram_margin(1.0, penalty=self.regulariser())
+
+    def least_gains(self, value: float, slack: float) -> None:
+        """Minimise the mean of rho with the objective within `slack` of its optimum `value`.
+
+        An optimum is not unique in rho, and the gains it needs rise steeply
+        toward it: on ccm3 on its box with ``max_condition: 100`` the least
+        mean rho is 3,200 at the optimal condition number, 1,100 at +0.1%
+        and 206 at +1%. This is the point of least gains at a chosen price,
+        on the boundary; synthesis blends it with a proved candidate.
+        """
+        self.back_off(value, slack)
+        self.program.minimize(self.mean_value(self.rho))
 
     @property
     def lam(self) -> float:

@@ -65,8 +65,11 @@ class CCMResult:
     optimum : dict
         For an optimising objective: ``quantity`` (what was optimised),
         ``solver_value`` (the float optimum of the first solve),
-        ``certified_value`` (of the proved metric), ``gap`` (relative) and
-        ``back_off`` (the slack that was proved).
+        ``certified_value`` (of the proved metric), ``gap`` (relative),
+        ``back_off`` (the slack of the proved back-off candidate) and
+        ``blend_weight`` (w: the proved metric is ``(1 - w)`` times a
+        boundary point within the 1% target plus ``w`` times that
+        candidate; 1 when there was no blend).
     search : dict
         For a rate search: the bisection history; for a back-off: the
         candidates tried and why each failed.

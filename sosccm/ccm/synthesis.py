@@ -9,8 +9,13 @@ An optimum lies on the boundary of the feasible set, where Gram matrices are
 singular and no rigorous proof is possible. An optimising search therefore
 backs off: it keeps the objective within a slack of the solver's optimum,
 maximises the Gram margin instead, and keeps the *first slack the verifier
-proves*, trying small slacks first (:data:`BACK_OFF_SLACKS`). The price of
-the proof, the certified value against the solver's optimum, is reported.
+proves*, trying small slacks first (:data:`BACK_OFF_SLACKS`). A candidate
+proved only above the 1% standard (:data:`PRICE_TARGET`; on ill-conditioned
+programs every margin solve of a small slack may stop short) is blended with
+a point on the boundary within the target, ``(1 - w) anchor + w candidate``,
+feasible by convexity, and the smallest weight the verifier proves is kept
+(:data:`BLEND_WEIGHTS`). The price of the proof, the certified value against
+the solver's optimum, is reported.
 """
 
 from __future__ import annotations
@@ -45,10 +50,16 @@ __all__ = ["synthesize", "maximize_lambda", "BACK_OFF_SLACKS"]
 #: verifier proves is kept, so the certified value is as close to the
 #: solver's optimum as a proof allows.
 BACK_OFF_SLACKS = (1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.25)
+#: The price of a proof synthesis holds itself to (the project's standard, 1%):
+#: a candidate proved only at a larger slack is blended back below it.
+PRICE_TARGET = 1e-2
 #: Solver settings of a margin-maximising solve (1e-8 leaves margins of 1e-7 unproved).
 MARGIN_SETTINGS = {"clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}}
 #: A failed proof whose eigenvalue bounds are all above minus this is re-solved tighter.
 MARGIN_SHORTFALL = 1e-4
+#: Weights of a proved candidate in its blend with a boundary point, smallest
+#: first: the first blend the verifier proves is kept (see :func:`_toward_optimum`).
+BLEND_WEIGHTS = (1e-4, 1e-3, 1e-2, 0.1, 0.3)
 #: A back-off candidate whose Gram margin is below this lies on a face: no slack helps.
 FACE_MARGIN = 1e-8
 EPS_REPAIR_FACTOR = 10.0
@@ -156,7 +167,7 @@ def _over_multiplier_degrees(system: System, opts: CCMOptions) -> CCMResult:
     result = previous = None
     for degree in AUTO_MULTIPLIER_DEGREES:
         result = _at_degree(system, dataclasses.replace(opts, multiplier_degree=degree))
-        if result.verified or (not opts.verify and result.status == Outcome.UNVERIFIED):
+        if _kept(result, opts):
             break
         if result.status == Outcome.TOO_LARGE and previous is not None:
             result.message += (
@@ -252,14 +263,15 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
         # the solver's accuracy flag, decides.
         final = ccm.primary is None or ccm.backed_off
         return _outcome(ccm, sol, times, candidate=final), sol, ccm
-    first = optimum = sol[ccm.primary[0]]
+    anchor = sol  # the solver's optimum of the current program
+    first = sol[ccm.primary[0]]
     tried: list[dict] = []
     reductions = 0
-    before_face = None  # (program, optimum) to go back to if the face does not help
+    before_face = None  # (program, anchor) to go back to if the face does not help
     slacks = list(BACK_OFF_SLACKS)
     while slacks:
         slack = slacks[0]
-        ccm.back_off(optimum, slack)
+        ccm.back_off(anchor[ccm.primary[0]], slack)
         # The verifier is the judge: a candidate the solver calls inaccurate
         # is still checked (and kept only if proved). A candidate PSD only to
         # the solver's default tolerance is solved again, tighter; not one
@@ -274,12 +286,12 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
             if result.verified or not _margin_short(result) or sol.status != Status.OPTIMAL:
                 break
         tried.append({"slack": slack, "status": str(result.status), "why": _why(result, sol)})
-        if result.verified or (not opts.verify and result.status == Outcome.UNVERIFIED):
+        if _kept(result, opts):
             break
         if before_face is not None and _unabsorbable(result):
             # Dropping monomials left a residual no term can absorb: the face
             # was not the right one; go on with the program as it was.
-            ccm, optimum = before_face
+            ccm, anchor = before_face
             before_face = None
             reductions = FACIAL_ROUNDS
             tried[-1]["why"] += "; went back to the program before the reduction"
@@ -288,16 +300,56 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
         if reductions < FACIAL_ROUNDS and _usable(sol) and (margin is None or margin < FACE_MARGIN):
             face = _on_the_face(ccm, sol, times)
             if face is not None:
-                before_face = (ccm, optimum)
-                ccm, optimum = face
+                before_face = (ccm, anchor)
+                ccm, anchor = face
                 reductions += 1
                 tried[-1]["why"] += "; dropped the Gram monomials it leaves at zero"
                 continue
         slacks.pop(0)
+    weight = 1.0
+    if _kept(result, opts) and tried[-1]["slack"] > PRICE_TARGET:
+        result, sol, weight = _toward_optimum(ccm, anchor, sol, result, times)
     result.search["back_off"] = tried
     if result.W is not None:
-        result.optimum = _price(ccm, result, first, tried[-1]["slack"])
+        result.optimum = _price(ccm, result, first, tried[-1]["slack"], weight)
     return result, sol, ccm
+
+
+def _toward_optimum(
+    ccm: CCMProgram, anchor: SOSSolution, sol: SOSSolution, result: CCMResult, times: dict
+) -> tuple[CCMResult, SOSSolution, float]:
+    """A candidate proved above :data:`PRICE_TARGET` moved back below it.
+
+    The blend ``(1 - w) anchor + w candidate`` (:meth:`SOSSolution.blended`)
+    of a point on the boundary with the candidate is feasible by convexity,
+    has Gram eigenvalues of about ``w`` times the candidate's margin less the
+    anchor's rounding, and an objective only ``w`` of the way from the
+    anchor's; the verifier alone decides, so the smallest of
+    :data:`BLEND_WEIGHTS` it proves is kept. The anchor is the solver's
+    optimum when the form has no rho; otherwise the point of least mean rho
+    with the objective within half the target of the optimum
+    (:meth:`CCMProgram.least_gains`, one more solve), because the optimum
+    itself carries huge gains: blended with it, the dense family at n = 8 is
+    proved 2.5e-5 above its optimum but with a mean rho of 5e5 against the
+    candidate's 8e3. Returns the result, its solution and ``w`` (1 when no
+    blend was proved).
+    """
+    if ccm.rho is not None:
+        ccm.least_gains(anchor[ccm.primary[0]], PRICE_TARGET / 2)
+        anchor = _timed_solve(ccm, times)
+        if not _usable(anchor):
+            return result, sol, 1.0
+    for weight in BLEND_WEIGHTS:
+        blend = sol.blended(anchor, weight)
+        blended = _outcome(ccm, blend, times, candidate=True)
+        if _kept(blended, ccm.options):
+            return blended, blend, weight
+    return result, sol, 1.0
+
+
+def _kept(result: CCMResult, opts: CCMOptions) -> bool:
+    """Whether a candidate ends the search: proved, or unproved because verification is off."""
+    return result.verified or (not opts.verify and result.status == Outcome.UNVERIFIED)
 
 
 def _margin_short(result: CCMResult) -> bool:
@@ -334,7 +386,9 @@ def _timed_solve(ccm: CCMProgram, times: dict, tight: bool = False) -> SOSSoluti
     return sol
 
 
-def _on_the_face(ccm: CCMProgram, sol: SOSSolution, times: dict) -> tuple[CCMProgram, float] | None:
+def _on_the_face(
+    ccm: CCMProgram, sol: SOSSolution, times: dict
+) -> tuple[CCMProgram, SOSSolution] | None:
     """The program rebuilt on the face a candidate lies on, and its optimum (None: no face)."""
     restrict = ccm.facially_reduced(sol)
     if restrict is None:
@@ -345,7 +399,7 @@ def _on_the_face(ccm: CCMProgram, sol: SOSSolution, times: dict) -> tuple[CCMPro
     rsol = _timed_solve(reduced, times)
     if not _usable(rsol):
         return None
-    return reduced, rsol[reduced.primary[0]]
+    return reduced, rsol
 
 
 def _priced_against(result: CCMResult, earlier: CCMResult) -> CCMResult:
@@ -371,7 +425,7 @@ def _why(result: CCMResult, sol: SOSSolution) -> str:
     return f"solver status {sol.status}" + ("" if margin is None else f", Gram margin {margin:.3g}")
 
 
-def _price(ccm: CCMProgram, result: CCMResult, optimum: float, slack: float) -> dict:
+def _price(ccm: CCMProgram, result: CCMResult, optimum: float, slack: float, weight: float) -> dict:
     """The certified value of the optimised quantity next to the solver's optimum."""
     quantity, certified = _certified_quantity(ccm, result)
     solver_value = optimum / ccm.options.alpha1 if quantity == "condition" else optimum
@@ -381,6 +435,7 @@ def _price(ccm: CCMProgram, result: CCMResult, optimum: float, slack: float) -> 
         "certified_value": certified,
         "gap": None if not solver_value else certified / solver_value - 1.0,
         "back_off": slack,
+        "blend_weight": weight,
     }
 
 
@@ -587,7 +642,7 @@ def _maximize(system: System, opts: CCMOptions, progress: Progress | None) -> CC
         )
         if progress is not None:
             progress(steps[-1])
-        if result.verified or (not opts.verify and result.status == Outcome.UNVERIFIED):
+        if _kept(result, opts):
             best, lo = result, lam
         else:
             hi = lam

@@ -60,6 +60,9 @@ class ConicProblem:
         The cone every Gram block of side >= 2 was constrained to.
     margin_column : int or None
         Column of the margin variable t of ``maximize_gram_margin``.
+    program_columns : int
+        The leading columns that are the program's decision variables (the
+        margin and the auxiliary variables of DSOS/SDSOS blocks follow).
     """
 
     q: np.ndarray
@@ -73,6 +76,7 @@ class ConicProblem:
     blocks: list[GramBlock] = field(default_factory=list)
     cone: str = "sos"
     margin_column: int | None = None
+    program_columns: int = 0
 
     @property
     def nvars(self) -> int:
@@ -211,4 +215,5 @@ def compile_program(program, cone: str | None = None) -> ConicProblem:
         blocks=blocks,
         cone=cone,
         margin_column=margin_col,
+        program_columns=n,
     )

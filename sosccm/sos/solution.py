@@ -67,6 +67,38 @@ class SOSSolution:
             raise SOSCCMError(f"no solution available: status {self.status} ({self.solver_status})")
         return self.x
 
+    def blended(self, anchor: SOSSolution, weight: float) -> SOSSolution:
+        """The point ``(1 - weight) anchor + weight self`` of the same program.
+
+        The feasible set of an SOS program is convex, so the blend of an
+        optimum (on the boundary, its Gram matrices singular to rounding)
+        with a point of Gram margin ``m`` has eigenvalues of at least about
+        ``weight m`` minus the optimum's rounding, and its objective moves
+        only ``weight`` of the way from the optimum: a small weight buys a
+        provable point close to the optimum without another solve. The
+        anchor may come from an earlier compile of the program, before
+        variables were appended (a back-off bound): the variables both have
+        are blended, the rest keep this solution's values. The status and
+        solver information are this solution's, with ``blend_weight``
+        added and no ``gram_margin``; the identity residual and Gram
+        eigenvalues are recomputed.
+        """
+        x, y = self._require(), anchor._require()
+        k = anchor.conic.program_columns
+        if not 0.0 <= weight <= 1.0 or k > self.conic.program_columns:
+            raise ArgumentError(
+                f"blended: weight must lie in [0, 1] (got {weight}) and the anchor must not "
+                f"have more variables than this solution ({k} > {self.conic.program_columns})"
+            )
+        mixed = x.copy()
+        mixed[:k] = (1.0 - weight) * y[:k] + weight * x[:k]
+        raw = RawResult(
+            self.status, self.solver_status, mixed, {**self.info, "blend_weight": weight}, self.log
+        )
+        out = SOSSolution(self.program, self.conic, raw)
+        out.info.pop("gram_margin", None)  # the margin variable is this solution's, not the blend's
+        return out
+
     def __getitem__(self, item):
         x = self._require()
         if isinstance(item, Polynomial):
