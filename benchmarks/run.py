@@ -14,7 +14,8 @@ Groups (``--only`` takes a comma-separated list of them):
     The targets of the scale issue (15): the cubic chain at n = 8, 10, 12
     with a full W and with a banded W and chordal conditions, the densely
     coupled family at n = 4 .. 8 on its box, and RobustMP's PVTOL stand-in
-    (``pvtol_poly.yaml``) at its file's condition bound and at 135. The full
+    (``pvtol_poly.yaml``) at its file's condition bound, at 135 and with the
+    objective ``condition`` (the formulation's least condition number). The full
     run saves ``benchmarks/scaling.png`` from this group's and ``scaling``'s
     sweeps.
 ``verify``
@@ -279,11 +280,16 @@ def group_scale(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
     ]
     if quick:
         return out  # the PVTOL stand-in takes about a minute per run
-    for bound in (None, 135.0):
-        extra = {} if bound is None else {"max_condition": bound}
+    # The file's bound, a bound above the formulation's least condition
+    # number, and that least condition number itself (objective condition).
+    for label, extra in (
+        ("file's max_condition 132.8", {}),
+        ("max_condition 135", {"max_condition": 135.0}),
+        ("objective condition", {"objective": "condition", "max_condition": None}),
+    ):
         r = scaling.measure_isolated(scaling.pvtol, 1, multiplier_degree=2, **extra)
-        label = "file's max_condition 132.8" if bound is None else f"max_condition {bound:g}"
-        out.append(_sweep_row(f"scale: PVTOL stand-in, lambda 0.83, {label}", r))
+        status = _with_gap(r["status"], r.get("optimum", {}))
+        out.append(_sweep_row(f"scale: PVTOL stand-in, lambda 0.83, {label}", r, status))
     return out
 
 

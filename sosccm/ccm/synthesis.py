@@ -10,7 +10,7 @@ singular and no rigorous proof is possible. An optimising search therefore
 backs off: it keeps the objective within a slack of the solver's optimum,
 maximises the Gram margin instead, and keeps the *first slack the verifier
 proves*, trying small slacks first (:data:`BACK_OFF_SLACKS`). A candidate
-proved only above the 1% standard (:data:`PRICE_TARGET`; on ill-conditioned
+proved only at or above the 1% standard (:data:`PRICE_TARGET`; on ill-conditioned
 programs every margin solve of a small slack may stop short) is blended with
 a point on the boundary within the target, ``(1 - w) anchor + w candidate``,
 feasible by convexity, and the smallest weight the verifier proves is kept
@@ -46,20 +46,25 @@ from .system import System
 
 __all__ = ["synthesize", "maximize_lambda", "BACK_OFF_SLACKS"]
 
+#: The price of a proof synthesis holds itself to (the project's standard, 1%):
+#: a candidate proved only at this slack or a larger one is blended back below it.
+PRICE_TARGET = 1e-2
 #: Relative slacks of the back-off, smallest first: the first one the
 #: verifier proves is kept, so the certified value is as close to the
-#: solver's optimum as a proof allows.
-BACK_OFF_SLACKS = (1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.25)
-#: The price of a proof synthesis holds itself to (the project's standard, 1%):
-#: a candidate proved only at a larger slack is blended back below it.
-PRICE_TARGET = 1e-2
+#: solver's optimum as a proof allows. Above :data:`PRICE_TARGET` a
+#: candidate mostly serves the blend, and the largest slack has the largest
+#: margin (the best margin is concave and nondecreasing in the slack); 0.1
+#: stays for when no blend is proved (SCS on van der Pol: its lean anchor is
+#: too inaccurate, and 0.1 is its first proved slack), 3e-2 is gone (it cost
+#: the dense family at n = 8 two solves of about 90 s and proved nothing).
+BACK_OFF_SLACKS = (1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 0.1, 0.25)
 #: Solver settings of a margin-maximising solve (1e-8 leaves margins of 1e-7 unproved).
 MARGIN_SETTINGS = {"clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}}
 #: A failed proof whose eigenvalue bounds are all above minus this is re-solved tighter.
 MARGIN_SHORTFALL = 1e-4
 #: Weights of a proved candidate in its blend with a boundary point, smallest
 #: first: the first blend the verifier proves is kept (see :func:`_toward_optimum`).
-BLEND_WEIGHTS = (1e-4, 1e-3, 1e-2, 0.1, 0.3)
+BLEND_WEIGHTS = (1e-4, 1e-3, 1e-2, 0.1, 0.3, 0.6)
 #: A back-off candidate whose Gram margin is below this lies on a face: no slack helps.
 FACE_MARGIN = 1e-8
 EPS_REPAIR_FACTOR = 10.0
@@ -307,7 +312,7 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
                 continue
         slacks.pop(0)
     weight = 1.0
-    if _kept(result, opts) and tried[-1]["slack"] > PRICE_TARGET:
+    if _kept(result, opts) and tried[-1]["slack"] >= PRICE_TARGET:
         result, sol, weight = _toward_optimum(ccm, anchor, sol, result, times)
     result.search["back_off"] = tried
     if result.W is not None:
@@ -318,7 +323,7 @@ def _solve(ccm: CCMProgram, times: dict) -> tuple[CCMResult, SOSSolution, CCMPro
 def _toward_optimum(
     ccm: CCMProgram, anchor: SOSSolution, sol: SOSSolution, result: CCMResult, times: dict
 ) -> tuple[CCMResult, SOSSolution, float]:
-    """A candidate proved above :data:`PRICE_TARGET` moved back below it.
+    """A candidate proved at :data:`PRICE_TARGET` or above moved back below it.
 
     The blend ``(1 - w) anchor + w candidate`` (:meth:`SOSSolution.blended`)
     of a point on the boundary with the candidate is feasible by convexity,

@@ -95,8 +95,8 @@ def test_scs_proves_the_metric_of_a_system_without_inputs():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["van_der_pol", "pendulum"])
 def test_scs_proves_the_examples_at_a_larger_back_off(name):
-    # Measured: SCS reaches its tolerance only at the 10% back-off (condition
-    # 2.89 and 2.90 against Clarabel's 2.71 and 2.64).
+    # Measured 2026-12-21: SCS proves van der Pol at the 10% back-off and the
+    # pendulum at 1% (condition 2.95 and 2.66 against Clarabel's 2.63 and 2.64).
     reference = synth_example(name, "clarabel")
     result = synth_example(name, "scs")
     assert result.verified, result.message
