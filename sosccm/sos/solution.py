@@ -85,10 +85,12 @@ class SOSSolution:
         """
         x, y = self._require(), anchor._require()
         k = anchor.conic.program_columns
-        if not 0.0 <= weight <= 1.0 or k > self.conic.program_columns:
+        if not 0.0 <= weight <= 1.0:
+            raise ArgumentError(f"blended: weight must lie in [0, 1], got {weight}")
+        if k > self.conic.program_columns:
             raise ArgumentError(
-                f"blended: weight must lie in [0, 1] (got {weight}) and the anchor must not "
-                f"have more variables than this solution ({k} > {self.conic.program_columns})"
+                f"blended: the anchor has more variables than this solution "
+                f"({k} > {self.conic.program_columns})"
             )
         mixed = x.copy()
         mixed[:k] = (1.0 - weight) * y[:k] + weight * x[:k]
