@@ -194,8 +194,7 @@ def group_ccm(quick: bool, repeats: int | None) -> list[dict]:
     out = []
     for case in cases:
         r = measure_isolated(lambda c=case: (c.system(), c.options), repeats or case.repeats)
-        status = _with_gap(r["status"], r.get("optimum", {}))
-        out.append(_sweep_row(f"ccm: {case.label}", r, status))
+        out.append(_sweep_row(f"ccm: {case.label}", r, with_gap=True))
     return out
 
 
@@ -271,11 +270,7 @@ def group_scale(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
     dense = scaling.dense_sweep((3,) if quick else (4, 5, 6, 7, 8), 1)
     sweeps += dense
     out = [_sweep_row(f"scale: chain{r['states']} global, {r['variant']}", r) for r in chains] + [
-        _sweep_row(
-            f"scale: dense{r['states']} box [-1,1]^n, W deg 2",
-            r,
-            _with_gap(r["status"], r.get("optimum", {})),
-        )
+        _sweep_row(f"scale: dense{r['states']} box [-1,1]^n, W deg 2", r, with_gap=True)
         for r in dense
     ]
     if quick:
@@ -288,13 +283,13 @@ def group_scale(quick: bool, repeats: int, sweeps: list[dict]) -> list[dict]:
         ("objective condition", {"objective": "condition", "max_condition": None}),
     ):
         r = scaling.measure_isolated(scaling.pvtol, 1, multiplier_degree=2, **extra)
-        status = _with_gap(r["status"], r.get("optimum", {}))
-        out.append(_sweep_row(f"scale: PVTOL stand-in, lambda 0.83, {label}", r, status))
+        out.append(_sweep_row(f"scale: PVTOL stand-in, lambda 0.83, {label}", r, with_gap=True))
     return out
 
 
-def _sweep_row(problem: str, r: dict, status: str | None = None) -> dict:
-    """A table row from a row of :func:`scaling.measure_isolated` (`status`: its own)."""
+def _sweep_row(problem: str, r: dict, with_gap: bool = False) -> dict:
+    """A table row from a row of :func:`scaling.measure_isolated` (`with_gap`: the
+    status also gives the price of the proof, :func:`_with_gap`)."""
     from bench_ccm import gram_summary
 
     return _row(
@@ -307,7 +302,7 @@ def _sweep_row(problem: str, r: dict, status: str | None = None) -> dict:
         solve=r.get("solve"),
         verify=r.get("verify"),
         peak=r.get("peak_mib"),
-        status=r["status"] if status is None else status,
+        status=_with_gap(r["status"], r.get("optimum", {})) if with_gap else r["status"],
     )
 
 
